@@ -1,0 +1,33 @@
+"""warp_sph: smoothed particle hydrodynamics for laser melting, on NVIDIA Warp (CPU or CUDA)."""
+
+from .boundary import DirichletTemperature
+from .geometry import lattice
+from .materials import PHASE_MELT, PHASE_MUSHY, PHASE_SOLID, ConductivityProfile, LatentProfile, Material
+from .model import FLAG_DIRICHLET, FLAG_FIXED, Model
+from .neighbors import NeighborList
+from .runtime import default_device, init_warp, resolve_device
+from .solver import Solver, SolverOptions
+from .state import State
+from .timestep import TimeStepFactors
+
+__all__ = [
+    "ConductivityProfile",
+    "DirichletTemperature",
+    "FLAG_DIRICHLET",
+    "FLAG_FIXED",
+    "LatentProfile",
+    "Material",
+    "Model",
+    "NeighborList",
+    "PHASE_MELT",
+    "PHASE_MUSHY",
+    "PHASE_SOLID",
+    "Solver",
+    "SolverOptions",
+    "State",
+    "TimeStepFactors",
+    "default_device",
+    "init_warp",
+    "lattice",
+    "resolve_device",
+]

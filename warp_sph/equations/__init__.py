@@ -1,0 +1,1 @@
+"""The physical terms of the SPH equations, one module per equation (SPEC.md section 2)."""

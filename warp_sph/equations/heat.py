@@ -1,0 +1,108 @@
+"""Heat conduction and the explicit temperature update (SPEC.md sections 1 and 2).
+
+Conduction, Cleary and Monaghan (1999), J. Comput. Phys. 148, 227, eq. (21), per unit mass [W/kg]:
+
+    (1/ρ ∇·(χ∇T))_i = Σ_j m_j/(ρ_i ρ_j) · 4 χ_i χ_j/(χ_i + χ_j) · (T_i - T_j) · (r_ij·∇_i W_ij)/(r_ij² + η²)
+
+with η = 0.1 h, divided by the lattice moment M of the operator (``smoothing.laplacian_lattice_moment``)
+so that the η regularisation does not bias the diffusivity (2.8 % in 1D at h = 1.5 dx). The pair term is antisymmetric in i and j, so an insulated set of particles keeps
+Σ m_i (dh/dt)_i = 0 exactly. The update is explicit: T ← T + dt · q/Cp(T) with q the sum of all heat
+rates [W/kg]; it is a compensated (Kahan) sum, so that increments far below float32's resolution of
+T accumulate instead of rounding away (dt = 1e-5 s at T ≈ 10 K in the Stefan case).
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from ..materials import MaterialParams, conductivity, heat_capacity, phase_of
+from ..model import FLAG_DIRICHLET, KernelParams
+from ..neighbors import minimum_image
+from ..smoothing import cubic_grad
+
+__all__ = ["conduction", "advance_temperature", "apply_dirichlet"]
+
+
+@wp.kernel
+def conduction(
+    kp: KernelParams,
+    mat: MaterialParams,
+    x: wp.array(dtype=wp.vec3),
+    temperature: wp.array(dtype=wp.float32),
+    density: wp.array(dtype=wp.float32),
+    mass: wp.array(dtype=wp.float32),
+    nbr_count: wp.array(dtype=wp.int32),
+    nbr_index: wp.array2d(dtype=wp.int32),
+    heat_rate: wp.array(dtype=wp.float32),
+):
+    """Write the conduction heating rate [W/kg] of every particle to ``heat_rate`` (overwrites)."""
+    i = wp.tid()
+    xi = x[i]
+    ti = temperature[i]
+    chi_i = conductivity(mat, ti)
+    rho_i = density[i]
+    acc = float(0.0)
+    for k in range(nbr_count[i]):
+        j = nbr_index[k, i]
+        d = minimum_image(xi - x[j], kp.period)
+        r = wp.length(d)
+        if r < kp.support:
+            tj = temperature[j]
+            chi_j = conductivity(mat, tj)
+            chi_ij = 4.0 * chi_i * chi_j / (chi_i + chi_j)
+            grad = cubic_grad(d, r, kp.inv_h, kp.norm)
+            acc += mass[j] / (rho_i * density[j]) * chi_ij * (ti - tj) * wp.dot(d, grad) / (r * r + kp.eta2)
+    heat_rate[i] = acc * kp.laplacian_scale
+
+
+@wp.kernel
+def advance_temperature(
+    mat: MaterialParams,
+    flags: wp.array(dtype=wp.int32),
+    heat_rate: wp.array(dtype=wp.float32),
+    dt: wp.array(dtype=wp.float64),
+    temperature: wp.array(dtype=wp.float32),
+    carry: wp.array(dtype=wp.float32),
+    peak: wp.array(dtype=wp.float32),
+    phase: wp.array(dtype=wp.int8),
+):
+    """T ← T + dt q / Cp(T) (compensated), then the peak temperature and the phase."""
+    i = wp.tid()
+    t = temperature[i]
+    if (flags[i] & FLAG_DIRICHLET) == 0:
+        increment = float(dt[0]) * heat_rate[i] / heat_capacity(mat, t)
+        y = increment - carry[i]
+        updated = t + y
+        carry[i] = (updated - t) - y
+        t = updated
+        temperature[i] = t
+    peak[i] = wp.max(peak[i], t)
+    phase[i] = wp.int8(phase_of(mat, t))
+
+
+@wp.kernel
+def apply_dirichlet(
+    time: wp.array(dtype=wp.float64),
+    table_start: wp.float64,
+    table_step: wp.float64,
+    table: wp.array2d(dtype=wp.float32),
+    particles: wp.array(dtype=wp.int32),
+    temperature: wp.array(dtype=wp.float32),
+    carry: wp.array(dtype=wp.float32),
+):
+    """Set prescribed temperatures, linearly interpolated in a table sampled at uniform times.
+
+    ``table[k, m]`` is the temperature [K] of particle ``particles[m]`` at time
+    ``table_start + k * table_step`` [s]; times beyond the table hold its last row.
+    """
+    m = wp.tid()
+    s = (time[0] - table_start) / table_step
+    last = table.shape[0] - 1
+    k = wp.clamp(int(wp.floor(s)), 0, wp.max(last - 1, 0))
+    w = float(wp.clamp(s - wp.float64(k), wp.float64(0.0), wp.float64(1.0)))
+    value = table[k, m]
+    if last > 0:
+        value = (1.0 - w) * table[k, m] + w * table[k + 1, m]
+    i = particles[m]
+    temperature[i] = value
+    carry[i] = 0.0

@@ -1,0 +1,207 @@
+"""Thermophysical properties of one material, on the host (a frozen dataclass) and on the device.
+
+Phase by temperature (SPEC.md section 1), T_S the solidus and T_L the liquidus [K]:
+
+    solid  T <= T_S,   mushy  T_S < T < T_L,   melt  T >= T_L
+
+Apparent heat capacity [J/(kg K)] (generalised Stefan problem): outside the band Cp = Cp_S or Cp_L;
+inside, Cp = (Cp_S + Cp_L)/2 + ΔH · s(T) where the latent shape s integrates to 1 over the band:
+
+* ``LatentProfile.UNIFORM`` (the seed's form for metals): s = 1/(T_L - T_S).
+* ``LatentProfile.PARABOLIC`` (the seed's Stefan case): s = 3/(4ΔT³) (ΔT² - (T - T_M)²),
+  T_M = (T_S + T_L)/2, ΔT = (T_L - T_S)/2.
+
+Conductivity χ [W/(m K)]: χ_S and χ_L outside the band; inside it
+
+* ``ConductivityProfile.MEAN`` (the seed's form): (χ_S + χ_L)/2;
+* ``ConductivityProfile.LINEAR``: χ_S + (χ_L - χ_S)(T - T_S)/(T_L - T_S), continuous at both edges.
+  On the Stefan problem at d0 = 0.01 m it halves the front error of MEAN (docs/convergence.md).
+
+Rest density with thermal expansion (SPEC.md: the seed's printed form is not dimensionless; this is
+the standard linear law) ρ0(T) = ρ0 (1 - α_T (T - T_ref)) [kg/m³], α_T volumetric [1/K].
+
+Specific enthalpy h(T) = ∫_0^T Cp dT' [J/kg] (Cp_S extended down to 0 K), used by the energy audit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+
+import numpy as np
+import warp as wp
+
+__all__ = [
+    "LatentProfile",
+    "ConductivityProfile",
+    "Material",
+    "MaterialParams",
+    "PHASE_SOLID",
+    "PHASE_MUSHY",
+    "PHASE_MELT",
+    "heat_capacity",
+    "conductivity",
+    "phase_of",
+    "specific_enthalpy",
+    "rest_density",
+]
+
+PHASE_SOLID = 0
+PHASE_MUSHY = 1
+PHASE_MELT = 2
+
+
+class LatentProfile(enum.IntEnum):
+    """How the latent heat is spread over the melting band."""
+
+    UNIFORM = 0
+    PARABOLIC = 1
+
+
+class ConductivityProfile(enum.IntEnum):
+    """How the conductivity goes from χ_S to χ_L across the melting band."""
+
+    MEAN = 0
+    LINEAR = 1
+
+
+@wp.struct
+class MaterialParams:
+    """Device copy of :class:`Material` (SI units, see there)."""
+
+    rest_density: float
+    expansion: float
+    reference_temperature: float
+    cp_solid: float
+    cp_liquid: float
+    latent_heat: float
+    solidus: float
+    liquidus: float
+    chi_solid: float
+    chi_liquid: float
+    latent_profile: int
+    conductivity_profile: int
+    viscosity: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Material:
+    """One material's constants, all SI.
+
+    Attributes:
+        rest_density: ρ0 at ``reference_temperature`` [kg/m³].
+        cp_solid, cp_liquid: specific heats Cp_S, Cp_L [J/(kg K)].
+        latent_heat: ΔH [J/kg].
+        solidus, liquidus: T_S < T_L [K].
+        chi_solid, chi_liquid: conductivities χ_S, χ_L [W/(m K)].
+        latent_profile: shape of the latent heat over the band.
+        conductivity_profile: conductivity inside the band.
+        expansion: volumetric thermal expansion α_T [1/K].
+        reference_temperature: T_ref of the expansion law [K].
+        viscosity: dynamic viscosity μ of the melt [Pa s].
+    """
+
+    rest_density: float
+    cp_solid: float
+    cp_liquid: float
+    latent_heat: float
+    solidus: float
+    liquidus: float
+    chi_solid: float
+    chi_liquid: float
+    latent_profile: LatentProfile = LatentProfile.UNIFORM
+    conductivity_profile: ConductivityProfile = ConductivityProfile.MEAN
+    expansion: float = 0.0
+    reference_temperature: float = 300.0
+    viscosity: float = 0.0
+
+    def __post_init__(self):
+        positive = ("rest_density", "cp_solid", "cp_liquid", "chi_solid", "chi_liquid")
+        for name in positive:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f"material.{name}: must be a positive number, got {value}")
+        for name in ("latent_heat", "expansion", "viscosity"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"material.{name}: must be a non-negative number, got {value}")
+        if not self.liquidus > self.solidus:
+            raise ValueError(
+                f"material.liquidus ({self.liquidus} K) must be above material.solidus ({self.solidus} K)"
+            )
+
+    def to_warp(self) -> MaterialParams:
+        p = MaterialParams()
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            setattr(p, field.name, int(value) if isinstance(value, enum.IntEnum) else float(value))
+        return p
+
+
+@wp.func
+def _latent_fraction(m: MaterialParams, T: float):
+    """Fraction of ΔH absorbed at temperature T (0 below T_S, 1 above T_L)."""
+    if T <= m.solidus:
+        return 0.0
+    if T >= m.liquidus:
+        return 1.0
+    if m.latent_profile == 1:
+        half = 0.5 * (m.liquidus - m.solidus)
+        x = T - 0.5 * (m.liquidus + m.solidus)
+        return 0.5 + 0.75 * (x / half - x * x * x / (3.0 * half * half * half))
+    return (T - m.solidus) / (m.liquidus - m.solidus)
+
+
+@wp.func
+def heat_capacity(m: MaterialParams, T: float):
+    """Apparent heat capacity Cp(T) [J/(kg K)]."""
+    if T <= m.solidus:
+        return m.cp_solid
+    if T >= m.liquidus:
+        return m.cp_liquid
+    mean = 0.5 * (m.cp_solid + m.cp_liquid)
+    if m.latent_profile == 1:
+        half = 0.5 * (m.liquidus - m.solidus)
+        x = T - 0.5 * (m.liquidus + m.solidus)
+        return mean + m.latent_heat * 0.75 / (half * half * half) * (half * half - x * x)
+    return mean + m.latent_heat / (m.liquidus - m.solidus)
+
+
+@wp.func
+def conductivity(m: MaterialParams, T: float):
+    """Thermal conductivity χ(T) [W/(m K)]."""
+    if T <= m.solidus:
+        return m.chi_solid
+    if T >= m.liquidus:
+        return m.chi_liquid
+    if m.conductivity_profile == 1:
+        return m.chi_solid + (m.chi_liquid - m.chi_solid) * (T - m.solidus) / (m.liquidus - m.solidus)
+    return 0.5 * (m.chi_solid + m.chi_liquid)
+
+
+@wp.func
+def phase_of(m: MaterialParams, T: float):
+    """0 solid, 1 mushy, 2 melt."""
+    if T <= m.solidus:
+        return 0
+    if T >= m.liquidus:
+        return 2
+    return 1
+
+
+@wp.func
+def specific_enthalpy(m: MaterialParams, T: float):
+    """h(T) = ∫_0^T Cp dT' [J/kg]; exact for both latent profiles."""
+    if T <= m.solidus:
+        return m.cp_solid * T
+    mean = 0.5 * (m.cp_solid + m.cp_liquid)
+    base = m.cp_solid * m.solidus
+    if T >= m.liquidus:
+        return base + mean * (m.liquidus - m.solidus) + m.latent_heat + m.cp_liquid * (T - m.liquidus)
+    return base + mean * (T - m.solidus) + m.latent_heat * _latent_fraction(m, T)
+
+
+@wp.func
+def rest_density(m: MaterialParams, T: float):
+    """ρ0(T) = ρ0 (1 - α_T (T - T_ref)) [kg/m³]."""
+    return m.rest_density * (1.0 - m.expansion * (T - m.reference_temperature))

@@ -1,0 +1,136 @@
+"""Neighbour search: a ``wp.HashGrid`` and a fixed-width neighbour list built from it.
+
+The grid's cell width equals the search radius (2h, plus a skin for moving particles). Warp's grid
+wraps cell coordinates modulo its dimensions, so negative coordinates and particles outside the
+first extent still work (they only add candidates, which the distance test removes). A periodic
+axis uses exactly ``L / cell`` cells, and displacements along it take the minimum image.
+
+The list is stored column-major, ``index[k, i]`` the k-th neighbour of particle i (shape
+[max_neighbors, particle_count]), so that neighbouring GPU threads read neighbouring memory. A
+particle is not its own neighbour: sums that need the self term add it explicitly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import warp as wp
+
+__all__ = ["NeighborList", "minimum_image", "default_max_neighbors"]
+
+
+@wp.func
+def minimum_image(d: wp.vec3, period: wp.vec3):
+    """Displacement ``d`` [m] folded to the nearest periodic image along axes where period > 0."""
+    out = d
+    for k in range(3):
+        p = period[k]
+        if p > 0.0:
+            out[k] = d[k] - p * wp.round(d[k] / p)
+    return out
+
+
+@wp.kernel
+def _build_list(
+    grid: wp.uint64,
+    x: wp.array(dtype=wp.vec3),
+    radius: float,
+    period: wp.vec3,
+    max_neighbors: int,
+    count: wp.array(dtype=wp.int32),
+    index: wp.array2d(dtype=wp.int32),
+    overflow: wp.array(dtype=wp.int32),
+):
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    xi = x[i]
+    r2 = radius * radius
+    n = int(0)
+    for j in wp.hash_grid_query(grid, xi, radius):
+        if j != i:
+            d = minimum_image(xi - x[j], period)
+            if wp.dot(d, d) < r2:
+                if n < max_neighbors:
+                    index[n, i] = j
+                n += 1
+    count[i] = wp.min(n, max_neighbors)
+    if n > max_neighbors:
+        wp.atomic_max(overflow, 0, n)
+
+
+def default_max_neighbors(dim: int, h_over_dx: float, radius_over_h: float = 2.0) -> int:
+    """A list width with room for compression: twice the lattice count inside the search radius."""
+    r = h_over_dx * radius_over_h
+    lattice = {1: 2.0 * r, 2: math.pi * r * r, 3: 4.0 / 3.0 * math.pi * r**3}[dim]
+    return int(math.ceil(2.0 * lattice)) + 8
+
+
+class NeighborList:
+    """Neighbours within ``radius`` [m] of every particle, rebuilt on demand.
+
+    Args:
+        particle_count: number of particles N.
+        radius: search radius [m] (2h, plus a skin when particles move between rebuilds).
+        bounds: (lower, upper) corners [m] of the region the particles are expected to fill; only
+            sets the grid's size, particles outside it are still found.
+        period: periodic lengths [m] along x, y, z (0 where the axis is not periodic).
+        max_neighbors: list width; exceeding it sets ``overflow`` (read with ``overflowed``).
+        device: Warp device.
+    """
+
+    def __init__(self, particle_count, radius, bounds, period=(0.0, 0.0, 0.0), max_neighbors=64, device="cpu"):
+        if radius <= 0.0:
+            raise ValueError(f"neighbour radius must be positive, got {radius}")
+        lower, upper = (np.asarray(b, dtype=np.float64) for b in bounds)
+        extent = np.maximum(upper - lower, 0.0)
+        cell = float(radius)
+        periodic_axes = [k for k in range(3) if period[k] > 0.0]
+        if periodic_axes:
+            # one cell width for every axis: each periodic length must hold a whole number of cells
+            counts = [math.floor(period[k] / radius + 1e-9) for k in periodic_axes]
+            cell = period[periodic_axes[0]] / counts[0]
+            for k, c in zip(periodic_axes, counts):
+                if c < 2 or abs(period[k] / cell - round(period[k] / cell)) > 1e-6:
+                    raise ValueError(
+                        f"periodic length {period[k]:g} m along axis {'xyz'[k]} must be at least twice the "
+                        f"neighbour radius {radius:g} m and hold a whole number of cells of width {cell:g} m"
+                    )
+        dims = []
+        for k in range(3):
+            if period[k] > 0.0:
+                dims.append(int(round(period[k] / cell)))
+            else:
+                dims.append(int(min(max(math.ceil(extent[k] / cell) + 2, 1), 256)))
+        self.particle_count = int(particle_count)
+        self.radius = float(radius)
+        self.cell = cell
+        self.period = wp.vec3(*[float(p) for p in period])
+        self.max_neighbors = int(max_neighbors)
+        self.device = device
+        self.grid = wp.HashGrid(dims[0], dims[1], dims[2], device=device)
+        self.grid.reserve(self.particle_count)
+        self.count = wp.zeros(self.particle_count, dtype=wp.int32, device=device)
+        self.index = wp.zeros((self.max_neighbors, self.particle_count), dtype=wp.int32, device=device)
+        self.overflow = wp.zeros(1, dtype=wp.int32, device=device)
+
+    def build(self, x: wp.array) -> None:
+        """Rebuild the grid and the list for positions ``x`` [m], shape [N] of vec3."""
+        self.grid.build(x, self.cell)
+        wp.launch(
+            _build_list,
+            dim=self.particle_count,
+            inputs=[self.grid.id, x, self.radius, self.period, self.max_neighbors],
+            outputs=[self.count, self.index, self.overflow],
+            device=self.device,
+        )
+
+    def overflowed(self) -> int:
+        """The largest neighbour count seen beyond ``max_neighbors`` since creation (0 if none); syncs."""
+        return int(self.overflow.numpy()[0])
+
+    def to_numpy(self) -> list[np.ndarray]:
+        """The list as one sorted index array per particle (host copy, for tests and analysis)."""
+        count = self.count.numpy()
+        index = self.index.numpy()
+        return [np.sort(index[: count[i], i]) for i in range(self.particle_count)]

@@ -1,0 +1,51 @@
+"""Warp start-up and device selection, in one place.
+
+Warp is initialised lazily and quietly (log level WARNING); the kernel cache is Warp's own
+(``$WARP_CACHE_PATH`` or ``~/.cache/warp``), so a second run loads compiled kernels in milliseconds.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+__all__ = ["init_warp", "default_device", "resolve_device"]
+
+_initialised = False
+
+
+def init_warp() -> None:
+    """Initialise Warp once per process, with warnings only."""
+    global _initialised
+    if not _initialised:
+        wp.config.log_level = wp.LOG_WARNING
+        wp.init()
+        _initialised = True
+
+
+def default_device() -> str:
+    """``"cuda"`` where a CUDA device exists, else ``"cpu"`` (CONTRACT.md)."""
+    init_warp()
+    return "cuda" if wp.get_cuda_device_count() > 0 else "cpu"
+
+
+def resolve_device(name: str | None) -> str:
+    """Check a device name (``cpu``, ``cuda``, ``cuda:N``) and return Warp's alias for it.
+
+    Raises ``ValueError`` naming the device when it does not exist on this machine.
+    """
+    init_warp()
+    if name is None or name == "":
+        name = default_device()
+    if name == "cpu":
+        return "cpu"
+    if name == "cuda" or name.startswith("cuda:"):
+        count = wp.get_cuda_device_count()
+        if count == 0:
+            raise ValueError(f"--device {name}: no CUDA device on this machine (use --device cpu)")
+        if name == "cuda":
+            return "cuda:0"
+        index = name.split(":", 1)[1]
+        if not index.isdigit() or int(index) >= count:
+            raise ValueError(f"--device {name}: this machine has CUDA devices cuda:0..cuda:{count - 1}")
+        return name
+    raise ValueError(f"--device {name}: expected cpu, cuda or cuda:N")
