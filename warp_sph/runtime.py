@@ -6,6 +6,10 @@ Warp is initialised lazily and quietly (log level WARNING); the kernel cache is 
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
+
 import warp as wp
 
 __all__ = ["init_warp", "default_device", "resolve_device"]
@@ -13,13 +17,35 @@ __all__ = ["init_warp", "default_device", "resolve_device"]
 _initialised = False
 
 
+_HARMLESS = "Could not find or load the NVIDIA CUDA driver"
+
+
 def init_warp() -> None:
-    """Initialise Warp once per process, with warnings only."""
+    """Initialise Warp once per process, with warnings only.
+
+    On a machine without a GPU, Warp's native code prints a line about the missing CUDA driver to
+    file descriptor 2; it is harmless, and it would break the one-line error messages of the CLI,
+    so it is filtered out here. Anything else Warp prints is passed on.
+    """
     global _initialised
-    if not _initialised:
-        wp.config.log_level = wp.LOG_WARNING
-        wp.init()
-        _initialised = True
+    if _initialised:
+        return
+    wp.config.log_level = wp.LOG_WARNING
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as captured:
+        os.dup2(captured.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        captured.seek(0)
+        text = captured.read().decode(errors="replace")
+    kept = [line for line in text.splitlines() if _HARMLESS not in line]
+    if kept:
+        print("\n".join(kept), file=sys.stderr)
+    _initialised = True
 
 
 def default_device() -> str:

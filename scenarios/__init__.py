@@ -1,0 +1,18 @@
+"""Scenarios of the seed paper and the ``sph-slm`` command line."""
+
+from . import stefan  # noqa: F401  (registers the built-in scenarios)
+from .base import REGISTRY, Scenario, Simulation, scenario_named
+from .config import ConfigError
+from .runner import RunRequest, SimulationFailed, execute_run, prepare_run
+
+__all__ = [
+    "REGISTRY",
+    "ConfigError",
+    "RunRequest",
+    "Scenario",
+    "Simulation",
+    "SimulationFailed",
+    "execute_run",
+    "prepare_run",
+    "scenario_named",
+]

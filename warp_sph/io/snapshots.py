@@ -1,0 +1,74 @@
+"""Particle snapshots in ``particles.h5`` (CONTRACT.md): one group per output, ``/snapshots/NNNNNN``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .atomic import atomic_path
+
+__all__ = ["SNAPSHOT_FIELDS", "snapshot_arrays", "append_snapshot", "read_snapshots"]
+
+SNAPSHOT_FIELDS = {
+    # name: (numpy dtype, unit)
+    "id": (np.int64, ""),
+    "position": (np.float32, "m"),
+    "velocity": (np.float32, "m/s"),
+    "density": (np.float32, "kg/m^3"),
+    "pressure": (np.float32, "Pa"),
+    "temperature": (np.float32, "K"),
+    "peak_temperature": (np.float32, "K"),
+    "phase": (np.int8, "0 solid, 1 mushy, 2 melt"),
+    "mass": (np.float32, "kg"),
+    "surface": (np.int8, "1 where C <= 0.95"),
+}
+
+
+def snapshot_arrays(state, model) -> dict[str, np.ndarray]:
+    """Host copies of the snapshot fields of a state (and its model's ids and masses)."""
+    host = state.to_numpy()
+    out = {name: host[name] for name in SNAPSHOT_FIELDS if name in host}
+    out["id"] = model.ids.numpy().copy()
+    out["mass"] = model.mass.numpy().copy()
+    out["time"] = host["time"]
+    out["step"] = host["step"]
+    return out
+
+
+def append_snapshot(path: str | Path, arrays: dict, attrs: dict) -> str:
+    """Add ``/snapshots/NNNNNN`` (NNNNNN the step) to ``path``, atomically; returns the group name.
+
+    ``arrays`` holds every field of ``SNAPSHOT_FIELDS`` plus ``time`` [s] and ``step``; ``attrs`` the
+    file's root attributes (``scenario``, ``dim``), written when the file is new.
+    """
+    name = f"snapshots/{int(arrays['step']):06d}"
+    with atomic_path(path, copy_existing=True) as tmp:
+        with h5py.File(tmp, "a") as f:
+            for key, value in attrs.items():
+                f.attrs[key] = value
+            f.attrs["units"] = "SI"
+            if name in f:
+                del f[name]
+            group = f.create_group(name)
+            group.attrs["time"] = float(arrays["time"])
+            group.attrs["step"] = int(arrays["step"])
+            for field, (dtype, unit) in SNAPSHOT_FIELDS.items():
+                data = group.create_dataset(field, data=np.asarray(arrays[field], dtype=dtype))
+                if unit:
+                    data.attrs["unit"] = unit
+    return name
+
+
+def read_snapshots(path: str | Path) -> list[dict]:
+    """Every snapshot of a ``particles.h5``, in step order, as dicts of arrays plus time and step."""
+    out = []
+    with h5py.File(path, "r") as f:
+        for key in sorted(f.get("snapshots", {})):
+            group = f["snapshots"][key]
+            snap = {field: group[field][()] for field in group}
+            snap["time"] = float(group.attrs["time"])
+            snap["step"] = int(group.attrs["step"])
+            out.append(snap)
+    return out
