@@ -14,6 +14,7 @@ import warp as wp
 
 from .boundary import DirichletTemperature
 from .equations.heat import advance_temperature, conduction
+from .equations.marker import SURFACE_THRESHOLD, surface_marker
 from .model import Model
 from .neighbors import NeighborList, default_max_neighbors
 from .state import State
@@ -93,9 +94,16 @@ class Solver:
     # --- the terms of one step -------------------------------------------------------------------
 
     def find_neighbors(self, state: State) -> None:
-        """Neighbour lists; particles do not move in a conduction-only model, so built once."""
+        """Neighbour lists and the free-surface marker; particles do not move in a conduction-only
+        model, so both are computed once."""
         if not self._neighbors_current:
-            self.neighbors.build(state.position)
+            nl = self.neighbors
+            nl.build(state.position)
+            self._launch(
+                surface_marker,
+                [self.kernel, SURFACE_THRESHOLD, state.position, state.density, self.model.mass, nl.count,
+                 nl.index, state.color, state.color_gradient, state.surface],
+            )
             self._neighbors_current = True
 
     def heat_rates(self, state: State) -> None:

@@ -20,6 +20,8 @@ FIELDS = {
     "peak_temperature": (wp.float32, np.float32, "highest temperature so far [K], shape [N]"),
     "phase": (wp.int8, np.int8, "0 solid, 1 mushy, 2 melt, shape [N]"),
     "surface": (wp.int8, np.int8, "1 where the marker C <= 0.95, shape [N]"),
+    "color": (wp.float32, np.float32, "free-surface marker C (dimensionless), shape [N]"),
+    "color_gradient": (wp.vec3, np.float32, "marker gradient ∇C [1/m], shape [N, 3]"),
     "energy_in": (wp.float64, np.float64, "energy deposited by sources so far [J], shape [N]"),
     "energy_out": (wp.float64, np.float64, "energy lost through the surface so far [J], shape [N]"),
 }
@@ -47,6 +49,8 @@ class State:
     peak_temperature: wp.array
     phase: wp.array
     surface: wp.array
+    color: wp.array
+    color_gradient: wp.array
     energy_in: wp.array
     energy_out: wp.array
     time: wp.array
