@@ -1,0 +1,90 @@
+"""Short soft-contact relaxation of a settled bed under gravity.
+
+Spheres of uniform density move under gravity (-z) and linear spring-dashpot normal contacts
+(frictionless) with each other, the substrate z = 0 and, without periodicity, the side walls:
+
+    F_ij = max(0, k delta_ij - c_ij v_n,ij) n_ij,   delta_ij = r_i + r_j - |x_i - x_j|,
+    c_ij = 2 zeta sqrt(k m_ij),  m_ij = m_i m_j / (m_i + m_j),  zeta = 1 (critical damping),
+
+plus a weak drag -gamma m_i v_i. Units inside: the mean diameter d, the mass m of a sphere of that
+diameter, the time sqrt(d / g). The stiffness is set by the overlap a sphere of mass m carries on one
+contact, ``overlap_scale`` d (k = m g / (overlap_scale d)); a sphere under a column of n spheres on
+three supports overlaps about n overlap_scale / 3 d. Semi-implicit Euler with dt = 0.1 sqrt(m_min / 2k).
+Its purpose: remove any residual overlap and let the pile take its weight; it does not re-pack.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .metrics import contact_pairs
+
+__all__ = ["relax"]
+
+
+def relax(centers, radii, box, periodic: bool = True, steps: int = 400, overlap_scale: float = 3e-5,
+          drag: float = 20.0) -> np.ndarray:
+    """Relax a packing; returns the new centres (M, 3) [m].
+
+    centers (M, 3) [m], radii (M,) [m], box (Lx, Ly) [m]; steps of dt = 0.1 sqrt(m_min / 2k);
+    overlap_scale: static overlap per unit weight on one contact [diameters]; drag: gamma [sqrt(g / d)].
+    """
+    if steps < 0:
+        raise ValueError(f"relax: steps = {steps} must be >= 0")
+    if not 0.0 < overlap_scale < 0.01:
+        raise ValueError(f"relax: overlap_scale = {overlap_scale!r} must lie in (0, 0.01)")
+    radii_m = np.asarray(radii, dtype=np.float64)
+    m = len(radii_m)
+    if m == 0 or steps == 0:
+        return np.array(centers, dtype=np.float64).reshape(-1, 3)
+    length = 2.0 * float(radii_m.mean())
+    x = np.array(centers, dtype=np.float64).reshape(-1, 3) / length
+    r = radii_m / length
+    lx, ly = box[0] / length, box[1] / length
+    mass = (2.0 * r) ** 3
+    k = 1.0 / overlap_scale
+    dt = 0.1 * np.sqrt(mass.min() / (2.0 * k))
+    v = np.zeros_like(x)
+    skin = 0.05
+    i = j = np.zeros(0, dtype=np.int64)
+    x_built = None
+    for _ in range(steps):
+        if x_built is None or np.max(np.abs(x - x_built)) > 0.25 * skin:
+            i, j, _gap = contact_pairs(x, r, (lx, ly), periodic, tolerance=skin)
+            x_built = x.copy()
+        force = np.zeros_like(x)
+        force[:, 2] -= mass
+        if len(i):
+            delta = x[i] - x[j]
+            if periodic:
+                delta[:, 0] -= lx * np.round(delta[:, 0] / lx)
+                delta[:, 1] -= ly * np.round(delta[:, 1] / ly)
+            dist = np.linalg.norm(delta, axis=1)
+            n = delta / dist[:, None]
+            overlap = r[i] + r[j] - dist
+            touching = overlap > 0.0
+            n, overlap = n[touching], overlap[touching]
+            ii, jj = i[touching], j[touching]
+            m_pair = mass[ii] * mass[jj] / (mass[ii] + mass[jj])
+            v_n = np.einsum("ij,ij->i", v[ii] - v[jj], n)
+            f = np.maximum(k * overlap - 2.0 * np.sqrt(k * m_pair) * v_n, 0.0)
+            fn = f[:, None] * n
+            for axis in range(3):
+                force[:, axis] += np.bincount(ii, weights=fn[:, axis], minlength=m)
+                force[:, axis] -= np.bincount(jj, weights=fn[:, axis], minlength=m)
+        planes = [(2, 1.0, 0.0)]
+        if not periodic:
+            planes += [(0, 1.0, 0.0), (0, -1.0, -lx), (1, 1.0, 0.0), (1, -1.0, -ly)]
+        for axis, sign, offset in planes:
+            overlap = r - (sign * x[:, axis] - offset)
+            hit = overlap > 0.0
+            if np.any(hit):
+                v_n = sign * v[hit, axis]
+                f = np.maximum(k * overlap[hit] - 2.0 * np.sqrt(k * mass[hit]) * v_n, 0.0)
+                force[hit, axis] += sign * f
+        v += dt * (force / mass[:, None] - drag * v)
+        x += dt * v
+        if periodic:
+            x[:, 0] = np.mod(x[:, 0], lx)
+            x[:, 1] = np.mod(x[:, 1], ly)
+    return x * length
