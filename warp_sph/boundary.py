@@ -37,18 +37,19 @@ class DirichletTemperature:
         end_time: float,
         step: float,
         device: str,
+        start: float = 0.0,
     ) -> DirichletTemperature:
-        """Tabulate ``function(t, positions) -> T [K]`` for t in [0, end_time] every ``step`` [s].
+        """Tabulate ``function(t, positions) -> T [K]`` for t in [start, end_time] every ``step`` [s].
 
         ``positions`` (M, 3) [m] are those of the prescribed particles. The linear interpolation
         error is about step²/8 · |∂²T/∂t²|.
         """
-        rows = max(int(np.ceil(end_time / step)) + 2, 2)
-        times = np.arange(rows) * step
+        rows = max(int(np.ceil((end_time - start) / step)) + 2, 2)
+        times = start + np.arange(rows) * step
         values = np.stack([np.asarray(function(t, positions), dtype=np.float64) for t in times])
         return cls(
             particles=wp.array(np.asarray(particles, dtype=np.int32), dtype=wp.int32, device=device),
-            start=0.0,
+            start=float(start),
             step=float(step),
             table=wp.array(values.astype(np.float32), dtype=wp.float32, device=device),
         )
