@@ -49,7 +49,9 @@ class Solver:
         model: the static data.
         options: numerical options.
         dirichlet: prescribed temperatures, if any.
-        heat_sources: objects with ``add_heating(state, heat_rate)`` adding a rate [W/kg].
+        heat_sources: objects with ``add_heating(state, source_rate, loss_rate)`` adding a heating
+            rate [W/kg] to ``source_rate`` (lasers) or a cooling rate to ``loss_rate`` (surface losses);
+            the solver tallies both as energy in and out of every particle.
     """
 
     def __init__(
@@ -72,6 +74,8 @@ class Solver:
         self.kernel = model.kernel_params()
         self.material = model.material.to_warp()
         self.heat_rate = wp.zeros(n, dtype=wp.float32, device=device)
+        self.source_rate = wp.zeros(n, dtype=wp.float32, device=device)
+        self.loss_rate = wp.zeros(n, dtype=wp.float32, device=device)
         self.dt_candidate = wp.full(1, 1.0e30, dtype=wp.float32, device=device)
         self.stop_time = wp.zeros(1, dtype=wp.float64, device=device)
         self.dt_params = self._time_step_params()
@@ -107,15 +111,18 @@ class Solver:
             self._neighbors_current = True
 
     def heat_rates(self, state: State) -> None:
-        """q_i [W/kg]: conduction, then every heat source."""
+        """q_i [W/kg]: conduction, then the sources' heating and losses."""
         nl = self.neighbors
         self._launch(
             conduction,
             [self.kernel, self.material, state.position, state.temperature, state.density,
              self.model.mass, nl.count, nl.index, self.heat_rate],
         )
-        for source in self.heat_sources:
-            source.add_heating(state, self.heat_rate)
+        if self.heat_sources:
+            self.source_rate.zero_()
+            self.loss_rate.zero_()
+            for source in self.heat_sources:
+                source.add_heating(state, self.source_rate, self.loss_rate)
 
     def choose_dt(self, state: State) -> None:
         """dt on the device: fixed or the stability limit, clipped at the stop time."""
@@ -136,8 +143,9 @@ class Solver:
         """Explicit temperature update of every particle, peak temperature and phase."""
         self._launch(
             advance_temperature,
-            [self.material, self.model.flags, self.heat_rate, state.dt, state.temperature,
-             state.temperature_carry, state.peak_temperature, state.phase],
+            [self.material, self.model.flags, self.model.mass, self.heat_rate, self.source_rate, self.loss_rate,
+             state.dt, state.temperature, state.temperature_carry, state.peak_temperature, state.phase,
+             state.energy_in, state.energy_out],
         )
 
     def advance_clock(self, state: State) -> None:

@@ -59,18 +59,29 @@ def conduction(
 def advance_temperature(
     mat: MaterialParams,
     flags: wp.array(dtype=wp.int32),
+    mass: wp.array(dtype=wp.float32),
     heat_rate: wp.array(dtype=wp.float32),
+    source_rate: wp.array(dtype=wp.float32),
+    loss_rate: wp.array(dtype=wp.float32),
     dt: wp.array(dtype=wp.float64),
     temperature: wp.array(dtype=wp.float32),
     carry: wp.array(dtype=wp.float32),
     peak: wp.array(dtype=wp.float32),
     phase: wp.array(dtype=wp.int8),
+    energy_in: wp.array(dtype=wp.float64),
+    energy_out: wp.array(dtype=wp.float64),
 ):
-    """T ← T + dt q / Cp(T) (compensated), then the peak temperature and the phase."""
+    """T ← T + dt (q + q_source - q_loss) / Cp(T) (compensated), then the peak temperature and the
+    phase; the source and loss energies [J] of the step are added to the particle's tallies."""
     i = wp.tid()
     t = temperature[i]
     if (flags[i] & FLAG_DIRICHLET) == 0:
-        increment = float(dt[0]) * heat_rate[i] / heat_capacity(mat, t)
+        step = dt[0]
+        gain = source_rate[i]
+        loss = loss_rate[i]
+        energy_in[i] = energy_in[i] + step * wp.float64(mass[i] * gain)
+        energy_out[i] = energy_out[i] + step * wp.float64(mass[i] * loss)
+        increment = float(step) * (heat_rate[i] + gain - loss) / heat_capacity(mat, t)
         y = increment - carry[i]
         updated = t + y
         carry[i] = (updated - t) - y
