@@ -20,7 +20,10 @@ Conductivity χ [W/(m K)]: χ_S and χ_L outside the band; inside it
 Rest density with thermal expansion (SPEC.md: the seed's printed form is not dimensionless; this is
 the standard linear law) ρ0(T) = ρ0 (1 - α_T (T - T_ref)) [kg/m³], α_T volumetric [1/K].
 
-Specific enthalpy h(T) = ∫_0^T Cp dT' [J/kg] (Cp_S extended down to 0 K), used by the energy audit.
+Specific enthalpy h(T) = ∫_0^T Cp dT' [J/kg] (Cp_S extended down to 0 K). The temperature update
+works on h (``enthalpy64`` and its inverse ``temperature_of_enthalpy64``, in float64): with the
+seed's step form Cp jumps at T_S and T_L, and a plain T += dt q/Cp(T) step that crosses an edge
+creates or destroys energy (3 % of the absorbed energy in a test with a melting top layer).
 """
 
 from __future__ import annotations
@@ -44,6 +47,8 @@ __all__ = [
     "phase_of",
     "specific_enthalpy",
     "rest_density",
+    "enthalpy64",
+    "temperature_of_enthalpy64",
 ]
 
 PHASE_SOLID = 0
@@ -205,3 +210,52 @@ def specific_enthalpy(m: MaterialParams, T: float):
 def rest_density(m: MaterialParams, T: float):
     """ρ0(T) = ρ0 (1 - α_T (T - T_ref)) [kg/m³]."""
     return m.rest_density * (1.0 - m.expansion * (T - m.reference_temperature))
+
+
+@wp.func
+def enthalpy64(m: MaterialParams, T: wp.float64):
+    """h(T) [J/kg] in float64 (same law as ``specific_enthalpy``)."""
+    ts = wp.float64(m.solidus)
+    tl = wp.float64(m.liquidus)
+    cps = wp.float64(m.cp_solid)
+    if T <= ts:
+        return cps * T
+    mean = wp.float64(0.5) * (cps + wp.float64(m.cp_liquid))
+    latent = wp.float64(m.latent_heat)
+    base = cps * ts
+    if T >= tl:
+        return base + mean * (tl - ts) + latent + wp.float64(m.cp_liquid) * (T - tl)
+    fraction = (T - ts) / (tl - ts)
+    if m.latent_profile == 1:
+        half = wp.float64(0.5) * (tl - ts)
+        x = (T - wp.float64(0.5) * (ts + tl)) / half
+        fraction = wp.float64(0.5) + wp.float64(0.75) * (x - x * x * x / wp.float64(3.0))
+    return base + mean * (T - ts) + latent * fraction
+
+
+@wp.func
+def temperature_of_enthalpy64(m: MaterialParams, h: wp.float64):
+    """The inverse of ``enthalpy64`` [K]: exact outside the band and for the uniform profile;
+    Newton iterations (h is strictly increasing, h' = Cp > 0) for the parabolic one."""
+    ts = wp.float64(m.solidus)
+    tl = wp.float64(m.liquidus)
+    cps = wp.float64(m.cp_solid)
+    cpl = wp.float64(m.cp_liquid)
+    mean = wp.float64(0.5) * (cps + cpl)
+    latent = wp.float64(m.latent_heat)
+    h_solidus = cps * ts
+    h_liquidus = h_solidus + mean * (tl - ts) + latent
+    if h <= h_solidus:
+        return h / cps
+    if h >= h_liquidus:
+        return tl + (h - h_liquidus) / cpl
+    # uniform profile: h is linear in the band
+    t = ts + (h - h_solidus) / (h_liquidus - h_solidus) * (tl - ts)
+    if m.latent_profile == 1:
+        half = wp.float64(0.5) * (tl - ts)
+        centre = wp.float64(0.5) * (ts + tl)
+        for _ in range(12):
+            x = (t - centre) / half
+            slope = mean + latent * wp.float64(0.75) * (wp.float64(1.0) - x * x) / half
+            t = wp.clamp(t - (enthalpy64(m, t) - h) / slope, ts, tl)
+    return t

@@ -16,7 +16,7 @@ FIELDS = {
     "density": (wp.float32, np.float32, "density [kg/m³], shape [N]"),
     "pressure": (wp.float32, np.float32, "pressure [Pa], shape [N]"),
     "temperature": (wp.float32, np.float32, "temperature [K], shape [N]"),
-    "temperature_carry": (wp.float32, np.float32, "compensated-sum remainder of T [K], shape [N]"),
+    "temperature_carry": (wp.float32, np.float32, "float32 rounding of T, stored minus exact [K], shape [N]"),
     "peak_temperature": (wp.float32, np.float32, "highest temperature so far [K], shape [N]"),
     "phase": (wp.int8, np.int8, "0 solid, 1 mushy, 2 melt, shape [N]"),
     "surface": (wp.int8, np.int8, "1 where the marker C <= 0.95, shape [N]"),

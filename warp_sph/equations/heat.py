@@ -6,16 +6,18 @@ Conduction, Cleary and Monaghan (1999), J. Comput. Phys. 148, 227, eq. (21), per
 
 with η = 0.1 h, divided by the lattice moment M of the operator (``smoothing.laplacian_lattice_moment``)
 so that the η regularisation does not bias the diffusivity (2.8 % in 1D at h = 1.5 dx). The pair term is antisymmetric in i and j, so an insulated set of particles keeps
-Σ m_i (dh/dt)_i = 0 exactly. The update is explicit: T ← T + dt · q/Cp(T) with q the sum of all heat
-rates [W/kg]; it is a compensated (Kahan) sum, so that increments far below float32's resolution of
-T accumulate instead of rounding away (dt = 1e-5 s at T ≈ 10 K in the Stefan case).
+Σ m_i (dh/dt)_i = 0 exactly. The update is explicit: h ← h + dt · q with q the sum of all heat
+rates [W/kg], taken on the specific enthalpy h(T) = ∫ Cp dT (exact across the band edges of the
+apparent heat capacity) in float64, with the float32 rounding of T carried to the next step, so that
+increments far below float32's resolution of T accumulate instead of rounding away (dt = 1e-5 s at
+T ≈ 10 K in the Stefan case).
 """
 
 from __future__ import annotations
 
 import warp as wp
 
-from ..materials import MaterialParams, conductivity, heat_capacity, phase_of
+from ..materials import MaterialParams, conductivity, enthalpy64, phase_of, temperature_of_enthalpy64
 from ..model import FLAG_DIRICHLET, KernelParams
 from ..neighbors import minimum_image
 from ..smoothing import cubic_grad
@@ -71,8 +73,11 @@ def advance_temperature(
     energy_in: wp.array(dtype=wp.float64),
     energy_out: wp.array(dtype=wp.float64),
 ):
-    """T ← T + dt (q + q_source - q_loss) / Cp(T) (compensated), then the peak temperature and the
-    phase; the source and loss energies [J] of the step are added to the particle's tallies."""
+    """h ← h + dt (q + q_source - q_loss), T = T(h), then the peak temperature and the phase; the
+    source and loss energies [J] of the step are added to the particle's tallies.
+
+    T is stored in float32 with ``carry`` = stored - exact, so the exact value T - carry is carried
+    in float64 from step to step."""
     i = wp.tid()
     t = temperature[i]
     if (flags[i] & FLAG_DIRICHLET) == 0:
@@ -81,11 +86,11 @@ def advance_temperature(
         loss = loss_rate[i]
         energy_in[i] = energy_in[i] + step * wp.float64(mass[i] * gain)
         energy_out[i] = energy_out[i] + step * wp.float64(mass[i] * loss)
-        increment = float(step) * (heat_rate[i] + gain - loss) / heat_capacity(mat, t)
-        y = increment - carry[i]
-        updated = t + y
-        carry[i] = (updated - t) - y
-        t = updated
+        exact = wp.float64(t) - wp.float64(carry[i])
+        h = enthalpy64(mat, exact) + step * wp.float64(heat_rate[i] + gain - loss)
+        exact = temperature_of_enthalpy64(mat, h)
+        t = float(exact)
+        carry[i] = float(wp.float64(t) - exact)
         temperature[i] = t
     peak[i] = wp.max(peak[i], t)
     phase[i] = wp.int8(phase_of(mat, t))

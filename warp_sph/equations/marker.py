@@ -52,3 +52,35 @@ def surface_marker(
         surface[i] = wp.int8(1)
     else:
         surface[i] = wp.int8(0)
+
+
+def surface_delta_normalisation(dim: int, h_over_dx: float, threshold: float = SURFACE_THRESHOLD) -> float:
+    """S = Σ dx |∇C_k| over the flagged particles of one lattice column under a flat free surface.
+
+    A surface flux q [W/m²] becomes the volume rate q |∇C_i| / S [W/m³] on surface particles, so that a
+    flat free surface of the initial (simple cubic) lattice receives exactly q per unit area. With no
+    particles outside, ∫ |∇C| dn is about 0.5 rather than the 1 of a two-phase colour function, and
+    only the flagged part of it counts (SPEC.md section 2): S ≈ 0.41 in 2D at h = 1.5 dx.
+    """
+    import numpy as np
+
+    from ..smoothing import cubic_dwdr_numpy, cubic_w_numpy
+
+    reach = int(np.ceil(2.0 * h_over_dx)) + 1
+    lateral = np.arange(-reach, reach + 1, dtype=np.float64)
+    depth = -(np.arange(4 * reach) + 0.5)
+    axes = [lateral] * (dim - 1) + [depth]
+    cloud = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, dim)
+    total = 0.0
+    for z in depth[: 2 * reach]:
+        centre = np.zeros(dim)
+        centre[-1] = z
+        d = centre - cloud
+        r = np.linalg.norm(d, axis=1)
+        c = float(np.sum(cubic_w_numpy(r, h_over_dx, dim)))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            unit = np.where(r[:, None] > 0, d / r[:, None], 0.0)
+        grad = np.sum(cubic_dwdr_numpy(r, h_over_dx, dim)[:, None] * unit, axis=0)
+        if c <= threshold:
+            total += float(np.linalg.norm(grad))
+    return total

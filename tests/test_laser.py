@@ -1,0 +1,137 @@
+"""The laser source and the surface losses against closed forms; the energy audit of a solid block."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from warp_sph import FLAG_FIXED, Material, Model, Solver, SolverOptions, State, lattice
+from warp_sph.equations.surface_losses import STEFAN_BOLTZMANN, SurfaceLosses
+from warp_sph.laser import EntryHeight, Laser, LaserProfile, LaserSource, ScanPath
+
+STEEL = Material(rest_density=7200.0, cp_solid=711.6, cp_liquid=837.2, latent_heat=2.7e5, solidus=1679.0,
+                 liquidus=1727.0, chi_solid=19.3, chi_liquid=135.1)
+
+
+def plate(device, counts, dx, temperature=300.0, period=(0.0, 0.0, 0.0), origin=None):
+    origin = origin if origin is not None else (-0.5 * counts[0] * dx, -0.5 * counts[1] * dx, -counts[2] * dx)
+    positions = lattice(3, counts, dx, origin=origin)
+    n = len(positions)
+    model = Model.build(dim=3, dx=dx, h_over_dx=1.5, material=STEEL, positions=positions,
+                        mass=np.full(n, STEEL.rest_density * dx**3), flags=np.full(n, FLAG_FIXED), period=period,
+                        device=device)
+    state = State.from_numpy(device, position=positions, density=np.full(n, STEEL.rest_density),
+                             temperature=np.full(n, temperature))
+    return model, state
+
+
+@pytest.mark.parametrize("profile", [LaserProfile.BEER_LAMBERT_SEED, LaserProfile.GAUSSIAN_NORMALIZED])
+def test_deposited_power_matches_closed_form(device, profile):
+    # Σ_i V_i Q_L(x_i) against (1 - K)(2/a)(1 - e^{-αD}) P. The lattice sum of the Gaussian is exact to
+    # ~1e-9 at r_L = 4 dx; the depth sum is the midpoint rule, relative error (α dx)²/24 = 0.17 % here.
+    dx, spot = 1e-5, 4e-5
+    counts = (24, 24, 20)
+    depth = counts[2] * dx
+    laser = Laser(ScanPath.stationary(0.0, 0.0, 200.0, 0.0, 1.0), spot_radius=spot, reflectivity=0.3,
+                  absorption=0.2 / dx, profile=profile, entry_height=0.0)
+    model, state = plate(device, counts, dx)
+    source = LaserSource(laser, dx, model.bounds, device)
+    solver = Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[source])
+    solver.advance(state, 1e-9)
+    power = state.energy_in.numpy().sum() / 1e-9
+    expected = laser.absorbed_fraction(depth) * 200.0
+    assert power == pytest.approx(expected, rel=5e-3)
+    factor = 0.5 if profile == LaserProfile.BEER_LAMBERT_SEED else 1.0
+    assert laser.absorbed_fraction() == pytest.approx(0.7 * factor)
+
+
+def test_surface_entry_follows_the_top_of_each_column(device):
+    # two blocks side by side, the right one 5 dx taller: with EntryHeight.SURFACE the top layer of
+    # each receives the same peak heating rate; with FIXED at the lower top the taller block gets more
+    dx = 1e-5
+    low = lattice(3, (10, 20, 5), dx, origin=(-10 * dx, -10 * dx, -5 * dx))
+    high = lattice(3, (10, 20, 10), dx, origin=(0.0, -10 * dx, -5 * dx))
+    positions = np.concatenate([low, high])
+    n = len(positions)
+    model = Model.build(dim=3, dx=dx, h_over_dx=1.5, material=STEEL, positions=positions,
+                        mass=np.full(n, STEEL.rest_density * dx**3), flags=np.full(n, FLAG_FIXED), device=device)
+    state = State.from_numpy(device, position=positions, density=np.full(n, STEEL.rest_density),
+                             temperature=np.full(n, 300.0))
+    laser = Laser(ScanPath.stationary(0.0, 0.0, 100.0, 0.0, 1.0), spot_radius=1e-3, reflectivity=0.0,
+                  absorption=1e4, entry=EntryHeight.SURFACE)
+    solver = Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[LaserSource(laser, dx, model.bounds, device)])
+    solver.advance(state, 1e-9)
+    rate = state.energy_in.numpy()
+    top_low = rate[: len(low)][np.isclose(low[:, 2], -0.5 * dx)].mean()
+    top_high = rate[len(low):][np.isclose(high[:, 2], 4.5 * dx)].mean()
+    assert top_high == pytest.approx(top_low, rel=2e-2)  # the Gaussian is flat over this spot (1 mm)
+
+
+def test_scan_path_positions_and_energy():
+    path = ScanPath.polyline([(0, 0), (1e-3, 0), (1e-3, 1e-4)], speed=1.0, powers=[150.0, 0.0])
+    centre, power = path.at(0.5e-3)
+    assert np.allclose(centre, [0.5e-3, 0.0]) and power == 150.0
+    centre, power = path.at(1.05e-3)
+    assert np.allclose(centre, [1e-3, 0.5e-4]) and power == 0.0
+    assert path.energy() == pytest.approx(150.0 * 1e-3)
+    assert path.at(5.0)[1] == 0.0
+    with pytest.raises(ValueError, match="laser.speed"):
+        ScanPath.straight((0, 0), (1, 0), speed=0.0, power=1.0)
+    with pytest.raises(ValueError, match="laser.power"):
+        ScanPath.stationary(0, 0, -5.0, 0, 1)
+    with pytest.raises(ValueError, match="laser.spot_radius"):
+        Laser(path, spot_radius=0.0, reflectivity=0.5, absorption=1e4)
+
+
+def test_flat_plate_convection_loses_alpha_a_delta_t(device):
+    # periodic in x and y: a slab with two free faces of area A = Lx·Ly each, at uniform T;
+    # convection only: P_loss = α_C · 2A · (T - T_∞), the first step (no gradients yet)
+    dx = 1e-5
+    counts = (12, 12, 8)
+    lx = counts[0] * dx
+    model, state = plate(device, counts, dx, temperature=1000.0, period=(lx, lx, 0.0))
+    losses = SurfaceLosses(convection=5e4, emissivity=0.0, ambient=300.0, dim=3, h_over_dx=1.5)
+    solver = Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[losses])
+    solver.advance(state, 1e-9)
+    lost = state.energy_out.numpy().sum() / 1e-9
+    assert lost == pytest.approx(5e4 * 2 * lx * lx * 700.0, rel=0.02)
+    # radiation alone: σ ε (T⁴ - T_∞⁴) per unit area
+    model, state = plate(device, counts, dx, temperature=1000.0, period=(lx, lx, 0.0))
+    losses = SurfaceLosses(convection=0.0, emissivity=0.4, ambient=300.0, dim=3, h_over_dx=1.5)
+    Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[losses]).advance(state, 1e-9)
+    lost = state.energy_out.numpy().sum() / 1e-9
+    assert lost == pytest.approx(STEFAN_BOLTZMANN * 0.4 * (1000.0**4 - 300.0**4) * 2 * lx * lx, rel=0.02)
+
+
+def enthalpy(model, state):
+    """Σ m h(T) [J], h the exact integral of the apparent heat capacity (host, float64)."""
+    m = model.material
+    t = state.temperature.numpy().astype(np.float64)
+    mean = 0.5 * (m.cp_solid + m.cp_liquid)
+    band = np.clip(t, m.solidus, m.liquidus) - m.solidus
+    h = (m.cp_solid * np.minimum(t, m.solidus) + (mean + m.latent_heat / (m.liquidus - m.solidus)) * band
+         + m.cp_liquid * np.maximum(t - m.liquidus, 0.0))
+    return float(np.sum(model.mass.numpy().astype(np.float64) * h))
+
+
+@pytest.mark.parametrize("power, tolerance", [(20.0, 1e-4), (400.0, 1e-2)])
+def test_energy_audit_closes_on_insulated_block(device, power, tolerance):
+    # no losses: Σ energy_in equals the enthalpy gained, to round-off while solid (20 W) and within
+    # 1 % when the top melts (400 W), where the explicit step samples Cp at the band edges
+    dx = 1e-5
+    model, state = plate(device, (16, 16, 10), dx)
+    before = enthalpy(model, state)
+    laser = Laser(ScanPath.stationary(0.0, 0.0, power, 0.0, 1.0), spot_radius=3e-5, reflectivity=0.0,
+                  absorption=2e4)  # α dx = 0.2: the depth sum's midpoint error is 0.17 %
+    solver = Solver(model, SolverOptions(max_dt=2e-7), heat_sources=[LaserSource(laser, dx, model.bounds, device)])
+    solver.advance(state, 2e-5)
+    deposited = state.energy_in.numpy().sum()
+    assert deposited > 0
+    if power > 100:
+        assert state.phase.numpy().max() == 2
+    else:
+        assert state.peak_temperature.numpy().max() < STEEL.solidus
+    assert enthalpy(model, state) - before == pytest.approx(deposited, rel=tolerance)
+    assert math.isclose(deposited, power * 2e-5 * laser.absorbed_fraction(10 * dx), rel_tol=0.01)

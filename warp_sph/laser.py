@@ -1,0 +1,290 @@
+"""The laser: a scan path as a pure function of time and the Beer-Lambert volumetric heat source.
+
+Heat source (seed formula 1.4, SPEC.md section 1), per unit volume [W/m³]:
+
+    Q_L = (1 - K) (2 α P / (π r_L²)) exp(-a ρ² / r_L²) exp(-α (z_L - z))
+
+ρ the distance from the beam axis in the x-y plane [m], r_L the spot radius [m], z_L the height
+where the beam enters [m], K the reflectivity, α the absorption coefficient [1/m], P the power [W].
+
+* ``LaserProfile.BEER_LAMBERT_SEED``: a = 4, the seed's profile; its in-plane integral is
+  (1 - K) α P / 2, so a deep body absorbs half of (1 - K) P (SPEC.md).
+* ``LaserProfile.GAUSSIAN_NORMALIZED``: a = 2, the usual 1/e² spot; a deep body absorbs (1 - K) P.
+
+The entry height z_L is either fixed (``EntryHeight.FIXED``, the seed) or the local free surface
+(``EntryHeight.SURFACE``): the top of the highest particle of the particle's x-y column
+(columns dx wide), so that a powder bed is heated where the beam meets it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+
+import numpy as np
+import warp as wp
+
+__all__ = ["LaserProfile", "EntryHeight", "ScanPath", "Laser", "LaserSource"]
+
+
+class LaserProfile(enum.IntEnum):
+    BEER_LAMBERT_SEED = 0
+    GAUSSIAN_NORMALIZED = 1
+
+
+class EntryHeight(enum.IntEnum):
+    FIXED = 0
+    SURFACE = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class ScanPath:
+    """Straight segments in the x-y plane traversed at constant speed, each with its power.
+
+    Attributes:
+        times: segment start and end times [s], shape [K, 2], non-overlapping and increasing.
+        starts, ends: beam axis at the start and end of each segment [m], shape [K, 2].
+        powers: laser power on each segment [W], shape [K] (0 for a jump with the laser off).
+    """
+
+    times: np.ndarray
+    starts: np.ndarray
+    ends: np.ndarray
+    powers: np.ndarray
+
+    def __post_init__(self):
+        times = np.asarray(self.times, dtype=np.float64).reshape(-1, 2)
+        if times.size == 0:
+            raise ValueError("laser path: at least one segment is needed")
+        if np.any(times[:, 1] <= times[:, 0]) or np.any(times[1:, 0] < times[:-1, 1] - 1e-15):
+            raise ValueError("laser path: segment times must increase and not overlap")
+        if np.any(np.asarray(self.powers) < 0) or not np.all(np.isfinite(self.powers)):
+            raise ValueError(f"laser.power: must be a non-negative number, got {np.asarray(self.powers).tolist()}")
+
+    @classmethod
+    def stationary(cls, x: float, y: float, power: float, on: float, off: float) -> ScanPath:
+        """A pulse of ``power`` [W] at (x, y) [m] from time ``on`` to ``off`` [s]."""
+        p = np.array([[x, y]], dtype=np.float64)
+        return cls(np.array([[on, off]]), p, p, np.array([power], dtype=np.float64))
+
+    @classmethod
+    def straight(cls, start, end, speed: float, power: float, t_start: float = 0.0) -> ScanPath:
+        """One track from ``start`` to ``end`` (x, y) [m] at ``speed`` [m/s]."""
+        return cls.polyline([start, end], speed, [power], t_start)
+
+    @classmethod
+    def polyline(cls, points, speed: float, powers, t_start: float = 0.0) -> ScanPath:
+        """Segments between consecutive ``points`` [m] at ``speed`` [m/s], ``powers`` [W] per segment
+        (0 where the laser is off, e.g. the jump between hatches)."""
+        if not speed > 0.0:
+            raise ValueError(f"laser.speed: must be positive, got {speed}")
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        powers = np.asarray(powers, dtype=np.float64).reshape(-1)
+        if len(powers) != len(points) - 1:
+            raise ValueError("laser path: give one power per segment")
+        lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        if np.any(lengths <= 0):
+            raise ValueError("laser path: consecutive points must differ")
+        ends = t_start + np.cumsum(lengths) / speed
+        starts = np.concatenate([[t_start], ends[:-1]])
+        return cls(np.stack([starts, ends], axis=1), points[:-1], points[1:], powers)
+
+    def at(self, t: float) -> tuple[np.ndarray, float]:
+        """Beam axis (x, y) [m] and power [W] at time t [s] (power 0 outside every segment)."""
+        for (t0, t1), p0, p1, power in zip(self.times, self.starts, self.ends, self.powers):
+            if t0 <= t < t1:
+                return p0 + (t - t0) / (t1 - t0) * (p1 - p0), float(power)
+        return np.asarray(self.ends[-1]), 0.0
+
+    def energy(self, t_end: float = math.inf) -> float:
+        """∫ P dt [J] from 0 to ``t_end``."""
+        t1 = np.minimum(self.times[:, 1], t_end)
+        return float(np.sum(self.powers * np.clip(t1 - self.times[:, 0], 0.0, None)))
+
+    @property
+    def end_time(self) -> float:
+        return float(self.times[-1, 1])
+
+
+@dataclasses.dataclass(frozen=True)
+class Laser:
+    """Beam optics and material coupling; the path gives position and power over time.
+
+    Attributes:
+        path: where the beam is and how much power it has.
+        spot_radius: r_L [m].
+        reflectivity: K (dimensionless, in [0, 1)).
+        absorption: α [1/m].
+        profile: in-plane shape (see the module docstring).
+        entry: how z_L is found; ``entry_height`` [m] is used when FIXED.
+    """
+
+    path: ScanPath
+    spot_radius: float
+    reflectivity: float
+    absorption: float
+    profile: LaserProfile = LaserProfile.BEER_LAMBERT_SEED
+    entry: EntryHeight = EntryHeight.FIXED
+    entry_height: float = 0.0
+
+    def __post_init__(self):
+        if not self.spot_radius > 0.0:
+            raise ValueError(f"laser.spot_radius: must be positive, got {self.spot_radius}")
+        if not 0.0 <= self.reflectivity < 1.0:
+            raise ValueError(f"laser.reflectivity: must be in [0, 1), got {self.reflectivity}")
+        if not self.absorption > 0.0:
+            raise ValueError(f"laser.absorption: must be positive, got {self.absorption}")
+
+    @property
+    def exponent(self) -> float:
+        """a of exp(-a ρ²/r_L²)."""
+        return 4.0 if self.profile == LaserProfile.BEER_LAMBERT_SEED else 2.0
+
+    def absorbed_fraction(self, depth: float = math.inf) -> float:
+        """Share of P absorbed by a laterally infinite body of thickness ``depth`` [m]:
+        (1 - K) (2/a) (1 - exp(-α depth))."""
+        return (1.0 - self.reflectivity) * (2.0 / self.exponent) * (1.0 - math.exp(-self.absorption * depth))
+
+    def expected_energy(self, t_end: float, depth: float = math.inf) -> float:
+        """Energy [J] a body of thickness ``depth`` absorbs by ``t_end`` [s], from the closed form."""
+        return self.absorbed_fraction(depth) * self.path.energy(t_end)
+
+    def density(self, x: np.ndarray, t: float, z_entry: float | None = None) -> np.ndarray:
+        """Q_L [W/m³] at points ``x`` (N, 3) [m] and time t [s], on the host (tests, plots)."""
+        centre, power = self.path.at(t)
+        z_l = self.entry_height if z_entry is None else z_entry
+        rho2 = (x[:, 0] - centre[0]) ** 2 + (x[:, 1] - centre[1]) ** 2
+        peak = (1.0 - self.reflectivity) * 2.0 * self.absorption * power / (math.pi * self.spot_radius**2)
+        return peak * np.exp(-self.exponent * rho2 / self.spot_radius**2) * np.exp(
+            -self.absorption * np.abs(z_l - x[:, 2]))
+
+
+@wp.struct
+class LaserParams:
+    """Device constants of a :class:`Laser` and its column height map."""
+
+    spot_radius: float
+    reflectivity: float
+    absorption: float
+    exponent: float
+    entry: int
+    entry_height: float
+    segment_count: int
+    column_origin: wp.vec2
+    column_width: float
+    column_nx: int
+    column_ny: int
+
+
+@wp.func
+def beam_at(
+    t: wp.float64,
+    times: wp.array2d(dtype=wp.float64),
+    starts: wp.array(dtype=wp.vec2),
+    ends: wp.array(dtype=wp.vec2),
+    powers: wp.array(dtype=wp.float32),
+    count: int,
+):
+    """(x, y, P) of the beam at time t: axis [m] and power [W]; P = 0 outside every segment."""
+    out = wp.vec3(0.0, 0.0, 0.0)
+    for k in range(count):
+        t0 = times[k, 0]
+        t1 = times[k, 1]
+        if t >= t0 and t < t1:
+            s = float((t - t0) / (t1 - t0))
+            c = starts[k] + s * (ends[k] - starts[k])
+            out = wp.vec3(c[0], c[1], powers[k])
+    return out
+
+
+@wp.func
+def column_of(p: LaserParams, x: wp.vec3):
+    ix = wp.clamp(int(wp.floor((x[0] - p.column_origin[0]) / p.column_width)), 0, p.column_nx - 1)
+    iy = wp.clamp(int(wp.floor((x[1] - p.column_origin[1]) / p.column_width)), 0, p.column_ny - 1)
+    return ix * p.column_ny + iy
+
+
+@wp.kernel
+def _column_tops(p: LaserParams, x: wp.array(dtype=wp.vec3), tops: wp.array(dtype=wp.float32)):
+    i = wp.tid()
+    wp.atomic_max(tops, column_of(p, x[i]), x[i][2])
+
+
+@wp.kernel
+def _laser_heating(
+    p: LaserParams,
+    time: wp.array(dtype=wp.float64),
+    times: wp.array2d(dtype=wp.float64),
+    starts: wp.array(dtype=wp.vec2),
+    ends: wp.array(dtype=wp.vec2),
+    powers: wp.array(dtype=wp.float32),
+    half_dx: float,
+    tops: wp.array(dtype=wp.float32),
+    x: wp.array(dtype=wp.vec3),
+    density: wp.array(dtype=wp.float32),
+    source_rate: wp.array(dtype=wp.float32),
+):
+    """source_rate += Q_L / ρ [W/kg]."""
+    i = wp.tid()
+    beam = beam_at(time[0], times, starts, ends, powers, p.segment_count)
+    power = beam[2]
+    if power <= 0.0:
+        return
+    xi = x[i]
+    z_entry = p.entry_height
+    if p.entry == 1:
+        z_entry = tops[column_of(p, xi)] + half_dx
+    dxb = xi[0] - beam[0]
+    dyb = xi[1] - beam[1]
+    r2 = p.spot_radius * p.spot_radius
+    peak = (1.0 - p.reflectivity) * 2.0 * p.absorption * power / (3.14159265358979 * r2)
+    q = peak * wp.exp(-p.exponent * (dxb * dxb + dyb * dyb) / r2) * wp.exp(-p.absorption * wp.abs(z_entry - xi[2]))
+    source_rate[i] = source_rate[i] + q / density[i]
+
+
+class LaserSource:
+    """A heat source for :class:`warp_sph.Solver`: the laser evaluated at the state's time.
+
+    Args:
+        laser: the beam.
+        dx: particle spacing [m] (column width of the surface height map, and its half the offset
+            from the highest particle centre to the surface).
+        bounds: (lower, upper) corners [m] of the particle cloud (columns cover its x-y extent).
+        device: Warp device.
+    """
+
+    def __init__(self, laser: Laser, dx: float, bounds, device: str):
+        self.laser = laser
+        self.dx = float(dx)
+        self.device = device
+        path = laser.path
+        self.times = wp.array(path.times, dtype=wp.float64, device=device)
+        self.starts = wp.array(path.starts.astype(np.float32), dtype=wp.vec2, device=device)
+        self.ends = wp.array(path.ends.astype(np.float32), dtype=wp.vec2, device=device)
+        self.powers = wp.array(path.powers.astype(np.float32), dtype=wp.float32, device=device)
+        lower, upper = (np.asarray(b, dtype=np.float64) for b in bounds)
+        p = LaserParams()
+        p.spot_radius, p.reflectivity, p.absorption = laser.spot_radius, laser.reflectivity, laser.absorption
+        p.exponent = laser.exponent
+        p.entry, p.entry_height = int(laser.entry), laser.entry_height
+        p.segment_count = len(path.powers)
+        p.column_width = self.dx
+        p.column_origin = wp.vec2(float(lower[0] - 0.5 * dx), float(lower[1] - 0.5 * dx))
+        p.column_nx = max(int(math.ceil((upper[0] - lower[0]) / dx)) + 1, 1)
+        p.column_ny = max(int(math.ceil((upper[1] - lower[1]) / dx)) + 1, 1)
+        self.params = p
+        self.tops = wp.zeros(p.column_nx * p.column_ny, dtype=wp.float32, device=device)
+
+    def add_heating(self, state, source_rate, loss_rate) -> None:
+        n = state.position.shape[0]
+        if self.laser.entry == EntryHeight.SURFACE:
+            self.tops.fill_(-1.0e30)
+            wp.launch(_column_tops, dim=n, inputs=[self.params, state.position, self.tops], device=self.device)
+        wp.launch(
+            _laser_heating,
+            dim=n,
+            inputs=[self.params, state.time, self.times, self.starts, self.ends, self.powers, 0.5 * self.dx,
+                    self.tops, state.position, state.density, source_rate],
+            device=self.device,
+        )
