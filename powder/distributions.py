@@ -33,16 +33,17 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 
 __all__ = [
-    "SizeDistribution",
-    "Mono",
-    "Uniform",
-    "Normal",
-    "LogNormal",
-    "Tabulated",
-    "ByVolume",
     "PRESETS",
-    "parse_psd",
+    "ByVolume",
+    "LogNormal",
+    "Mono",
+    "Normal",
+    "SizeDistribution",
+    "Tabulated",
+    "Uniform",
     "lognormal_from_datasheet",
+    "parse_psd",
+    "read_psd_csv",
 ]
 
 #: largest diameter accepted [m]; a larger value is almost surely a unit mistake (micrometres typed)
@@ -403,7 +404,7 @@ class ByVolume(SizeDistribution):
     def __post_init__(self):
         v = self.volume_dist
         if isinstance(v, ByVolume):
-            raise ValueError(f"psd '{self.spec}': volume: given twice")
+            raise TypeError(f"psd '{self.spec}': volume: given twice")
         if isinstance(v, Mono):
             number: SizeDistribution = v
         elif isinstance(v, LogNormal):
@@ -524,7 +525,10 @@ def parse_psd(spec: str) -> SizeDistribution:
     if spec in PRESETS:
         return parse_psd(PRESETS[spec])
     if spec.startswith("volume:"):
-        return ByVolume(parse_psd(spec[len("volume:"):]))
+        inner = spec[len("volume:"):].strip()
+        if inner.startswith("volume:"):
+            raise ValueError(f"psd '{spec}': volume: given twice")
+        return ByVolume(parse_psd(inner))
     kind, _, rest = spec.partition(":")
     fields = rest.split(":") if rest else []
     shapes = {

@@ -14,6 +14,7 @@ Positions are (M, 3) arrays [m], radii (M,) [m], the box (Lx, Ly) [m]; the bed l
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -22,15 +23,15 @@ from scipy.spatial import cKDTree
 from scipy.stats import ks_2samp
 
 __all__ = [
-    "slab_volume",
-    "packing_fraction",
-    "packing_profile",
     "contact_pairs",
     "coordination_numbers",
     "max_overlap",
+    "packing_fraction",
+    "packing_profile",
+    "psd_report",
+    "slab_volume",
     "support_check",
     "volume_quantile",
-    "psd_report",
 ]
 
 
@@ -62,7 +63,7 @@ def packing_profile(centers, radii, box, z_edges) -> np.ndarray:
     centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
     z_edges = np.asarray(z_edges, dtype=np.float64)
     lx, ly = box
-    vols = np.array([np.sum(slab_volume(centers[:, 2], radii, a, b)) for a, b in zip(z_edges[:-1], z_edges[1:])])
+    vols = np.array([np.sum(slab_volume(centers[:, 2], radii, a, b)) for a, b in itertools.pairwise(z_edges)])
     return vols / (lx * ly * np.diff(z_edges))
 
 
@@ -194,8 +195,8 @@ def psd_report(distribution, rained, kept, seed: int = 2024) -> dict:
     before = ks_2samp(rained, reference)
     report = {
         "requested_mean_m": float(distribution.mean),
-        "rained_count": int(len(rained)),
-        "kept_count": int(len(kept)),
+        "rained_count": len(rained),
+        "kept_count": len(kept),
         "rained_mean_m": float(rained.mean()) if len(rained) else float("nan"),
         "kept_mean_m": float(kept.mean()) if len(kept) else float("nan"),
         "ks_before_statistic": float(before.statistic),

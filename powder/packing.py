@@ -13,6 +13,7 @@ All lengths in metres; centres (M, 3), radii (M,), the box (Lx, Ly).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ from .metrics import packing_fraction
 from .relax import relax as relax_bed
 from .settle_kernels import rain_kernel
 
-__all__ = ["Bed", "Packing", "RainSettler", "rain_and_settle", "rain_to_height", "recoater_cut", "generate_bed"]
+__all__ = ["Bed", "Packing", "RainSettler", "generate_bed", "rain_and_settle", "rain_to_height", "recoater_cut"]
 
 #: most spheres one bed may hold (a guard against a unit mistake in the box or layer height)
 MAX_SPHERES = 5_000_000
@@ -96,6 +97,18 @@ def _check_box(box, max_diameter: float) -> tuple[float, float]:
     return lx, ly
 
 
+@contextlib.contextmanager
+def _quiet_warp():
+    """Warp without its start-up banner and module-load lines (restored afterwards)."""
+    saved = wp.config.log_level
+    wp.config.log_level = max(saved, wp.LOG_WARNING)
+    try:
+        wp.init()
+        yield
+    finally:
+        wp.config.log_level = saved
+
+
 class RainSettler:
     """The growing pile of a rain-and-settle packing; spheres are added by :meth:`drop`.
 
@@ -111,20 +124,21 @@ class RainSettler:
         self.periodic = bool(periodic)
         self.scale = float(max_diameter)
         self._lx, self._ly = self.box[0] / self.scale, self.box[1] / self.scale
-        self._nx, self._ny = max(1, int(math.floor(self._lx))), max(1, int(math.floor(self._ly)))
+        self._nx, self._ny = max(1, math.floor(self._lx)), max(1, math.floor(self._ly))
         height = self.scale * 4.0 if expected_height is None else max(float(expected_height), self.scale)
-        self._nz = int(math.ceil(height / self.scale)) + 2
+        self._nz = math.ceil(height / self.scale) + 2
         # Below 4 diameters a sphere may meet two images of a neighbour along one path: test three.
         self._images = [int(self.periodic and side < 4.0) for side in (self._lx, self._ly)]
-        self._device = "cpu"
-        self._head = wp.full(self._nx * self._ny * self._nz, -1, dtype=wp.int32, device=self._device)
-        self._zmax = wp.zeros(1, dtype=wp.float64, device=self._device)
+        self._device = "cpu"  # one thread: the rain is sequential
         self._count = 0
         self._capacity = 0
         self._centers = self._radii = self._nxt = self._status = None
-        self._grow(1024)
-        self._scratch = [wp.zeros(_MAX_CONTACTS, dtype=t, device=self._device)
-                         for t in (wp.int32, wp.int32, wp.vec3d, wp.float64, wp.vec3d)]
+        with _quiet_warp():
+            self._head = wp.full(self._nx * self._ny * self._nz, -1, dtype=wp.int32, device=self._device)
+            self._zmax = wp.zeros(1, dtype=wp.float64, device=self._device)
+            self._grow(1024)
+            self._scratch = [wp.zeros(_MAX_CONTACTS, dtype=t, device=self._device)
+                             for t in (wp.int32, wp.int32, wp.vec3d, wp.float64, wp.vec3d)]
 
     def _grow(self, need: int) -> None:
         if need <= self._capacity:
@@ -171,12 +185,13 @@ class RainSettler:
             xy = np.stack([r + uv[:, 0] * (self._lx - 2.0 * r), r + uv[:, 1] * (self._ly - 2.0 * r)], axis=1)
         self._radii.numpy()[start:end] = r  # a CPU array's numpy view shares its memory
         drops = wp.array(xy, dtype=wp.vec2d, device=self._device)
-        wp.launch(rain_kernel, dim=1, device=self._device, inputs=[
-            self._centers, self._radii, drops, self._head, self._nxt, self._zmax, self._status,
-            *self._scratch,
-            wp.float64(self._lx), wp.float64(self._ly), self._nx, self._ny, self._nz,
-            wp.float64(self._lx / self._nx), wp.float64(self._ly / self._ny), int(self.periodic),
-            *self._images, start, end, _MAX_EVENTS, _MAX_CONTACTS])
+        with _quiet_warp():
+            wp.launch(rain_kernel, dim=1, device=self._device, inputs=[
+                self._centers, self._radii, drops, self._head, self._nxt, self._zmax, self._status,
+                *self._scratch,
+                wp.float64(self._lx), wp.float64(self._ly), self._nx, self._ny, self._nz,
+                wp.float64(self._lx / self._nx), wp.float64(self._ly / self._ny), int(self.periodic),
+                *self._images, start, end, _MAX_EVENTS, _MAX_CONTACTS])
         self._count = end
         return self._centers.numpy()[start:end] * self.scale
 
@@ -209,9 +224,9 @@ def rain_to_height(distribution: SizeDistribution, box, height: float, rng: np.r
     drawn from rng per batch); raining stops after two consecutive batches in which every sphere came to
     rest with its bottom above ``height``, so later spheres would not reach the slab.
     """
-    lo, hi = distribution.bounds
+    hi = distribution.bounds[1]
     lx, ly = _check_box(box, hi)
-    batch = max(16, int(math.ceil(lx * ly / distribution.moment(2))))
+    batch = max(16, math.ceil(lx * ly / distribution.moment(2)))
     expected = (height + 3.0 * hi) * lx * ly * 0.6 / distribution.mean_volume
     if expected > MAX_SPHERES:
         raise ValueError(f"bed of box ({lx!r}, {ly!r}) m and layer height {height!r} m needs about "
@@ -248,7 +263,7 @@ def generate_bed(psd: str | SizeDistribution, box=(0.5e-3, 0.16e-3), layer_heigh
     """
     distribution = parse_psd(psd) if isinstance(psd, str) else psd
     if not isinstance(distribution, SizeDistribution):
-        raise ValueError(f"psd = {psd!r} must be a spec string or a size distribution")
+        raise TypeError(f"psd = {psd!r} must be a spec string or a size distribution")
     spec = psd.strip() if isinstance(psd, str) else distribution.spec
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed = {seed!r} must be a non-negative integer")

@@ -115,7 +115,7 @@ def contact_normal(kind: int, vec: wp.vec3d, p: wp.vec3d):
 
 @wp.func
 def in_list(j: int, idx: wp.array(dtype=wp.int32), m: int):
-    found = int(0)
+    found = wp.int32(0)
     for q in range(m):
         if idx[q] == j:
             found = 1
@@ -133,7 +133,7 @@ def gather_contacts(
     t_vec: wp.array(dtype=wp.vec3d), t_val: wp.array(dtype=wp.float64),
 ):
     """Fill the scratch arrays with every contact within tol of p (and the forced one); returns count."""
-    m = int(0)
+    m = wp.int32(0)
     if p[2] - r < tol or forced == FLOOR:
         t_kind[m] = 1
         t_idx[m] = FLOOR
@@ -152,13 +152,12 @@ def gather_contacts(
             if w == 3:
                 nrm = wp.vec3d(f64(0.0), f64(-1.0), f64(0.0))
                 off = r - ly
-            if wp.dot(nrm, p) - off < tol or forced == -2 - w:
-                if m < max_contacts:
-                    t_kind[m] = 1
-                    t_idx[m] = -2 - w
-                    t_vec[m] = nrm
-                    t_val[m] = off
-                    m += 1
+            if (wp.dot(nrm, p) - off < tol or forced == -2 - w) and m < max_contacts:
+                t_kind[m] = 1
+                t_idx[m] = -2 - w
+                t_vec[m] = nrm
+                t_val[m] = off
+                m += 1
     reach = r + f64(0.5)
     x0, cx = axis_range(p[0] - reach, p[0] + reach, cwx, nx, periodic)
     y0, cy = axis_range(p[1] - reach, p[1] + reach, cwy, ny, periodic)
@@ -182,7 +181,7 @@ def gather_contacts(
                             for sy in range(-my, my + 1):
                                 c = nearest + wp.vec3d(wp.float64(sx) * lx, wp.float64(sy) * ly, f64(0.0))
                                 gap = wp.length(p - c) - big_r
-                                near = int(0)
+                                near = wp.int32(0)
                                 if gap < tol:
                                     near = 1
                                 if j == forced and sx == 0 and sy == 0:
@@ -206,7 +205,7 @@ def kkt_direction(m: int, t_n: wp.array(dtype=wp.vec3d), eps: wp.float64):
     g = wp.vec3d(f64(0.0), f64(0.0), f64(-1.0))
     zero = wp.vec3d(f64(0.0), f64(0.0), f64(0.0))
     # size 0: free fall
-    ok = int(1)
+    ok = wp.int32(1)
     for j in range(m):
         if wp.dot(g, t_n[j]) < -eps:
             ok = 0
@@ -218,11 +217,10 @@ def kkt_direction(m: int, t_n: wp.array(dtype=wp.vec3d), eps: wp.float64):
         mu = na[2]
         if mu >= -eps:
             v = g + mu * na
-            ok = int(1)
+            ok = wp.int32(1)
             for j in range(m):
-                if j != a:
-                    if wp.dot(v, t_n[j]) < -eps:
-                        ok = 0
+                if j != a and wp.dot(v, t_n[j]) < -eps:
+                    ok = 0
             if ok == 1:
                 return v, 1, a, -1, -1, 1
     # size 2
@@ -237,11 +235,10 @@ def kkt_direction(m: int, t_n: wp.array(dtype=wp.vec3d), eps: wp.float64):
                 mub = (nb[2] - c * na[2]) / det
                 if mua >= -eps and mub >= -eps:
                     v = g + mua * na + mub * nb
-                    ok = int(1)
+                    ok = wp.int32(1)
                     for j in range(m):
-                        if j != a and j != b:
-                            if wp.dot(v, t_n[j]) < -eps:
-                                ok = 0
+                        if j != a and j != b and wp.dot(v, t_n[j]) < -eps:
+                            ok = 0
                     if ok == 1:
                         return v, 2, a, b, -1, 1
     # size 3: at rest if e_z = sum mu_k n_k with mu_k >= 0
@@ -269,8 +266,8 @@ def line_event(
 ):
     """First contact along the vertical fall from p0: returns (drop length, contact id)."""
     best = p0[2] - r  # the substrate
-    best_id = int(FLOOR)
-    best_layer = int(-1000)
+    best_id = wp.int32(FLOOR)
+    best_layer = wp.int32(-1000)
     reach = r + f64(0.5)
     x0, cx = axis_range(p0[0] - reach, p0[0] + reach, cwx, nx, periodic)
     y0, cy = axis_range(p0[1] - reach, p0[1] + reach, cwy, ny, periodic)
@@ -355,9 +352,9 @@ def rain_kernel(
         r = radii[i]
         d = drops[i - start]
         p = wp.vec3d(d[0], d[1], zmax[0] + f64(1.0) + r)
-        forced = int(NO_CONTACT)
-        n_events = int(0)
-        state = int(0)
+        forced = wp.int32(NO_CONTACT)
+        n_events = wp.int32(0)
+        state = wp.int32(0)
         while state == 0:
             m = gather_contacts(p, r, forced, i, centers, radii, head, nxt, lx, ly, nx, ny, nz, cwx, cwy,
                                 periodic, mx, my, tol, max_contacts, t_kind, t_idx, t_vec, t_val)
@@ -375,10 +372,10 @@ def rain_kernel(
                 continue
             n_events += 1
             # spheres and planes among the active contacts
-            n_sph = int(0)
-            s_a = int(-1)
-            s_b = int(-1)
-            pl = int(-1)
+            n_sph = wp.int32(0)
+            s_a = wp.int32(-1)
+            s_b = wp.int32(-1)
+            pl = wp.int32(-1)
             for q in range(ns):
                 k = a0
                 if q == 1:
@@ -399,11 +396,9 @@ def rain_kernel(
                 p = wrap_point(p - wp.vec3d(f64(0.0), f64(0.0), fall), lx, ly, periodic)
                 forced = hit
                 continue
-            on_floor = int(0)
-            if pl >= 0:
-                if t_idx[pl] == FLOOR:
-                    on_floor = 1
-            if ns == 3 or on_floor == 1:
+            # (Warp evaluates both sides of 'and': index with a valid slot)
+            on_floor = pl >= 0 and t_idx[wp.max(pl, 0)] == FLOOR
+            if ns == 3 or on_floor:
                 state = 1
                 continue
             # the circle c0 + rho (cos(phi) e1 + sin(phi) e2), phi >= 0
@@ -423,7 +418,7 @@ def rain_kernel(
             e2 = wp.normalize(v - wp.dot(v, e1) * e1)
             phi_end = wp.atan2(e2[2], e1[2]) + f64(3.141592653589793)
             best = phi_end
-            best_id = int(NO_CONTACT)
+            best_id = wp.int32(NO_CONTACT)
             # contact forces: mu = G^-1 n_z, with n_z(phi) = P + Q cos(phi) + W sin(phi)
             ka = t_idx[s_a]
             ra = t_val[s_a]
@@ -456,7 +451,7 @@ def rain_kernel(
                 if w == 0 or periodic == 0:
                     nrm = wp.vec3d(f64(0.0), f64(0.0), f64(1.0))
                     off = r
-                    pid = int(FLOOR)
+                    pid = wp.int32(FLOOR)
                     if w == 1:
                         nrm = wp.vec3d(f64(1.0), f64(0.0), f64(0.0))
                     if w == 2:
@@ -469,11 +464,8 @@ def rain_kernel(
                         off = r - ly
                     if w > 0:
                         pid = -1 - w
-                    active = int(0)
-                    if pl >= 0:
-                        if t_idx[pl] == pid:
-                            active = 1
-                    if active == 0:
+                    active = pl >= 0 and t_idx[wp.max(pl, 0)] == pid
+                    if not active:
                         lo = f64(-1.0e-12)
                         if in_list(pid, t_idx, m) == 1:
                             lo = lo_touch
@@ -488,7 +480,7 @@ def rain_kernel(
             y0, cy = axis_range(c0[1] - reach, c0[1] + reach, cwy, ny, periodic)
             z0 = wp.clamp(int(wp.floor(c0[2] - reach)), 0, nz - 1)
             z1 = wp.clamp(int(wp.floor(c0[2] + reach)), 0, nz - 1)
-            kb = int(NO_CONTACT)
+            kb = wp.int32(NO_CONTACT)
             if n_sph == 2:
                 kb = t_idx[s_b]
             for a in range(cx):

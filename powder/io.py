@@ -1,0 +1,219 @@
+"""Files of beds and particle sets: HDF5, STL/PLY meshes, PNG pictures.
+
+Every file is written to a temporary file in the destination folder and moved into place with
+os.replace, so an error leaves no half-written file behind (and an older file, if any, untouched).
+
+Bed file (CONTRACT.md): datasets ``centers`` (M, 3) [m], ``radii`` (M,) [m]; root attributes ``box``
+(Lx, Ly) [m], ``layer_height`` [m], ``seed``, ``psd`` (spec string), ``packing_fraction`` (phi_layer),
+and also ``periodic``, ``relaxed``, ``units`` = "SI", the mean coordination number, largest overlap
+[diameters]; dataset ``rained_diameters`` (K,) [m] when known.
+
+Particle file: datasets ``position`` (N, 3) [m], ``mass`` (N,) [kg], ``grain`` (N,) int64 (-1 for the
+substrate), ``volume`` (N,) [m^3]; root attributes ``dx`` [m], ``density`` [kg/m^3], ``lattice``,
+``volume_error``, ``substrate_thickness`` [m], ``units`` = "SI".
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+
+import h5py
+import numpy as np
+
+from .discretize import ParticleSet
+from .metrics import coordination_numbers, max_overlap
+from .packing import Bed
+
+__all__ = ["check_output_path", "export_bed_mesh", "plot_bed", "read_bed", "read_particles", "write_bed",
+           "write_particles"]
+
+
+def check_output_path(path: str, suffixes: tuple[str, ...], what: str) -> str:
+    """Raise (before anything is computed or written) if ``path`` cannot be an output file: a suffix not
+    in ``suffixes`` (ValueError) or a folder that does not exist (FileNotFoundError)."""
+    path = os.fspath(path)
+    if not path.lower().endswith(suffixes):
+        raise ValueError(f"{what} '{path}' must end with {' or '.join(suffixes)}")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(f"{what} '{path}': folder '{folder}' does not exist")
+    if os.path.isdir(path):
+        raise IsADirectoryError(f"{what} '{path}' is a folder")
+    return path
+
+
+@contextlib.contextmanager
+def _atomic(path: str, suffix: str):
+    """Yield a temporary path next to ``path``; move it onto ``path`` only if the block succeeds."""
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=suffix, dir=folder)
+    os.close(fd)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def write_bed(bed: Bed, path: str) -> None:
+    """Write a bed to an HDF5 file (module docstring for the layout)."""
+    check_output_path(path, (".h5", ".hdf5"), "bed file")
+    with _atomic(path, ".h5") as tmp, h5py.File(tmp, "w") as f:
+        f.create_dataset("centers", data=np.asarray(bed.centers, dtype=np.float64).reshape(-1, 3))
+        f.create_dataset("radii", data=np.asarray(bed.radii, dtype=np.float64))
+        if bed.rained_diameters is not None:
+            f.create_dataset("rained_diameters", data=np.asarray(bed.rained_diameters, dtype=np.float64))
+        f.attrs["box"] = np.asarray(bed.box, dtype=np.float64)
+        f.attrs["layer_height"] = float(bed.layer_height)
+        f.attrs["seed"] = int(bed.seed)
+        f.attrs["psd"] = str(bed.psd)
+        f.attrs["packing_fraction"] = float(bed.packing_fraction)
+        f.attrs["periodic"] = bool(bed.periodic)
+        f.attrs["relaxed"] = bool(bed.relaxed)
+        f.attrs["units"] = "SI"
+        f.attrs["sphere_count"] = len(bed.radii)
+        if len(bed.radii):
+            f.attrs["mean_coordination"] = float(np.mean(coordination_numbers(
+                bed.centers, bed.radii, bed.box, bed.periodic, tolerance=1e-3 if bed.relaxed else 1e-6)))
+            f.attrs["max_overlap_diameters"] = max_overlap(bed.centers, bed.radii, bed.box, bed.periodic)
+
+
+def _open(path: str, what: str) -> h5py.File:
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"{what} '{path}' not found")
+    try:
+        return h5py.File(path, "r")
+    except OSError:
+        raise OSError(f"{what} '{path}' is not a readable HDF5 file") from None
+
+
+def _require(f: h5py.File, path: str, names, attrs, what: str) -> None:
+    for name in names:
+        if name not in f:
+            raise ValueError(f"{what} '{path}': dataset '{name}' missing")
+    for name in attrs:
+        if name not in f.attrs:
+            raise ValueError(f"{what} '{path}': attribute '{name}' missing")
+
+
+def read_bed(path: str) -> Bed:
+    """Read a bed written by :func:`write_bed` (or any file with the CONTRACT.md layout)."""
+    with _open(path, "bed file") as f:
+        _require(f, path, ("centers", "radii"), ("box", "layer_height", "seed", "psd", "packing_fraction"),
+                 "bed file")
+        centers = np.asarray(f["centers"][()], dtype=np.float64).reshape(-1, 3)
+        radii = np.asarray(f["radii"][()], dtype=np.float64).reshape(-1)
+        if len(centers) != len(radii):
+            raise ValueError(f"bed file '{path}': {len(centers)} centers but {len(radii)} radii")
+        box = tuple(float(v) for v in np.asarray(f.attrs["box"]).reshape(-1))
+        if len(box) != 2:
+            raise ValueError(f"bed file '{path}': attribute 'box' must hold (Lx, Ly)")
+        psd = f.attrs["psd"]
+        rained = np.asarray(f["rained_diameters"][()], dtype=np.float64) if "rained_diameters" in f else None
+        return Bed(centers=centers, radii=radii, box=box, layer_height=float(f.attrs["layer_height"]),
+                   seed=int(f.attrs["seed"]), psd=psd.decode() if isinstance(psd, bytes) else str(psd),
+                   packing_fraction=float(f.attrs["packing_fraction"]),
+                   periodic=bool(f.attrs.get("periodic", True)), relaxed=bool(f.attrs.get("relaxed", False)),
+                   rained_diameters=rained)
+
+
+def write_particles(particles: ParticleSet, path: str) -> None:
+    """Write a particle set to an HDF5 file (module docstring for the layout)."""
+    check_output_path(path, (".h5", ".hdf5"), "particle file")
+    with _atomic(path, ".h5") as tmp, h5py.File(tmp, "w") as f:
+        f.create_dataset("position", data=np.asarray(particles.position, dtype=np.float64).reshape(-1, 3))
+        f.create_dataset("mass", data=np.asarray(particles.mass, dtype=np.float64))
+        f.create_dataset("grain", data=np.asarray(particles.grain, dtype=np.int64))
+        f.create_dataset("volume", data=np.asarray(particles.volume, dtype=np.float64))
+        f.attrs["dx"] = float(particles.dx)
+        f.attrs["density"] = float(particles.density)
+        f.attrs["lattice"] = str(particles.lattice)
+        f.attrs["volume_error"] = float(particles.volume_error)
+        f.attrs["substrate_thickness"] = float(particles.substrate_thickness)
+        f.attrs["units"] = "SI"
+
+
+def read_particles(path: str) -> ParticleSet:
+    """Read a particle set written by :func:`write_particles`; a file without ``volume`` gets
+    volume = mass / density (or dx^3 when no density is stored)."""
+    with _open(path, "particle file") as f:
+        _require(f, path, ("position", "mass", "grain"), ("dx",), "particle file")
+        position = np.asarray(f["position"][()], dtype=np.float64).reshape(-1, 3)
+        mass = np.asarray(f["mass"][()], dtype=np.float64)
+        grain = np.asarray(f["grain"][()], dtype=np.int64)
+        dx = float(f.attrs["dx"])
+        density = float(f.attrs.get("density", np.nan))
+        if "volume" in f:
+            volume = np.asarray(f["volume"][()], dtype=np.float64)
+        elif np.isfinite(density):
+            volume = mass / density
+        else:
+            volume = np.full(len(mass), dx**3)
+        lattice = f.attrs.get("lattice", "sc")
+        return ParticleSet(position=position, volume=volume, mass=mass, grain=grain, dx=dx,
+                           volume_error=float(f.attrs.get("volume_error", np.nan)), density=density,
+                           lattice=lattice.decode() if isinstance(lattice, bytes) else str(lattice),
+                           substrate_thickness=float(f.attrs.get("substrate_thickness", 0.0)))
+
+
+def export_bed_mesh(bed: Bed, path: str, subdivisions: int = 2) -> None:
+    """Write the spheres as one triangle mesh (icospheres of 20 * 4**subdivisions faces) to an STL or PLY
+    file [m], through trimesh; the format follows the suffix."""
+    import trimesh
+
+    check_output_path(path, (".stl", ".ply"), "mesh file")
+    unit = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
+    m = len(bed.radii)
+    vertices = (unit.vertices[None, :, :] * bed.radii[:, None, None] + bed.centers[:, None, :]).reshape(-1, 3)
+    faces = (unit.faces[None, :, :] + (np.arange(m) * len(unit.vertices))[:, None, None]).reshape(-1, 3)
+    mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+    kind = os.path.splitext(path)[1].lower().lstrip(".")
+    data = mesh.export(file_type=kind)
+    with _atomic(path, "." + kind) as tmp, open(tmp, "wb") as stream:
+        stream.write(data if isinstance(data, bytes) else data.encode())
+
+
+def plot_bed(bed: Bed, path: str, title: str | None = None) -> None:
+    """PNG of the bed: top view (x, y) and side view (x, z), spheres drawn as discs coloured by diameter
+    [um]; the side view marks the substrate z = 0 and the layer height."""
+    from matplotlib.collections import EllipseCollection
+    from matplotlib.figure import Figure  # no pyplot: renders with Agg, leaves the global backend alone
+
+    check_output_path(path, (".png",), "picture")
+    lx, ly = bed.box
+    um = 1e6
+    d = 2.0 * bed.radii * um
+    vmin, vmax = (float(d.min()), float(d.max())) if len(d) else (0.0, 1.0)
+    if vmax <= vmin:
+        vmin, vmax = vmin - 0.5, vmax + 0.5
+    zmax = max(bed.layer_height, float((bed.centers[:, 2] + bed.radii).max()) if len(d) else 0.0) * um
+    fig = Figure(figsize=(10, 2.5 + 10 * (ly + zmax / um) / lx), layout="constrained")
+    top, side = fig.subplots(2, 1, gridspec_kw={"height_ratios": [ly, 1.2 * zmax / um]})
+    collections = []
+    for ax, order, cols in ((top, np.argsort(bed.centers[:, 2]), (0, 1)), (side, np.argsort(-bed.centers[:, 1]), (0, 2))):
+        offsets = bed.centers[order][:, cols] * um
+        coll = EllipseCollection(d[order], d[order], np.zeros(len(d)), units="xy", offsets=offsets,
+                                 offset_transform=ax.transData, cmap="viridis", edgecolors="k", linewidths=0.2)
+        coll.set_array(d[order])
+        coll.set_clim(vmin, vmax)
+        ax.add_collection(coll)
+        ax.set_aspect("equal")
+        ax.set_xlim(0.0, lx * um)
+        collections.append(coll)
+    top.set_ylim(0.0, ly * um)
+    top.set_ylabel("y [um]")
+    top.set_title(title or f"{bed.psd}: {len(d)} spheres, phi_layer = {bed.packing_fraction:.3f}, seed {bed.seed}")
+    side.axhline(0.0, color="0.3", linewidth=1.0)
+    side.axhline(bed.layer_height * um, color="r", linewidth=0.8, linestyle="--", label="layer height")
+    side.set_ylim(-0.1 * zmax, 1.1 * zmax)
+    side.set_xlabel("x [um]")
+    side.set_ylabel("z [um]")
+    side.legend(loc="upper right", fontsize=8)
+    fig.colorbar(collections[0], ax=[top, side], label="diameter [um]", shrink=0.8)
+    with _atomic(path, ".png") as tmp:
+        fig.savefig(tmp, dpi=150, format="png")
