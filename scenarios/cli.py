@@ -49,12 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar, warnings only")
     p.set_defaults(func=_cmd_run)
 
-    try:  # TEMPORARY until powder.cli lands
-        from powder.cli import add_parser as add_powder_parser
+    from powder.cli import add_parser as add_powder_parser
 
-        add_powder_parser(sub)
-    except ImportError:
-        pass
+    add_powder_parser(sub)
     return parser
 
 

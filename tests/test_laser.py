@@ -27,15 +27,17 @@ def plate(device, counts, dx, temperature=300.0, period=(0.0, 0.0, 0.0), origin=
     return model, state
 
 
-@pytest.mark.parametrize("profile", [LaserProfile.BEER_LAMBERT_SEED, LaserProfile.GAUSSIAN_NORMALIZED])
-def test_deposited_power_matches_closed_form(device, profile):
+@pytest.mark.parametrize("profile, distribution", [(LaserProfile.BEER_LAMBERT_SEED, 2.0),
+                                                   (LaserProfile.GAUSSIAN_NORMALIZED, 2.0),
+                                                   (LaserProfile.GAUSSIAN_NORMALIZED, 3.0)])
+def test_deposited_power_matches_closed_form(device, profile, distribution):
     # Σ_i V_i Q_L(x_i) against (1 - K)(2/a)(1 - e^{-αD}) P. The lattice sum of the Gaussian is exact to
     # ~1e-9 at r_L = 4 dx; the depth sum is the midpoint rule, relative error (α dx)²/24 = 0.17 % here.
     dx, spot = 1e-5, 4e-5
     counts = (24, 24, 20)
     depth = counts[2] * dx
     laser = Laser(ScanPath.stationary(0.0, 0.0, 200.0, 0.0, 1.0), spot_radius=spot, reflectivity=0.3,
-                  absorption=0.2 / dx, profile=profile, entry_height=0.0)
+                  absorption=0.2 / dx, profile=profile, entry_height=0.0, distribution=distribution)
     model, state = plate(device, counts, dx)
     source = LaserSource(laser, dx, model.bounds, device)
     solver = Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[source])

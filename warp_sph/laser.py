@@ -2,14 +2,15 @@
 
 Heat source (seed formula 1.4, SPEC.md section 1), per unit volume [W/m³]:
 
-    Q_L = (1 - K) (2 α P / (π r_L²)) exp(-a ρ² / r_L²) exp(-α (z_L - z))
+    Q_L = (1 - K) (b α P / (π r_L²)) exp(-a ρ² / r_L²) exp(-α (z_L - z))
 
 ρ the distance from the beam axis in the x-y plane [m], r_L the spot radius [m], z_L the height
 where the beam enters [m], K the reflectivity, α the absorption coefficient [1/m], P the power [W].
 
-* ``LaserProfile.BEER_LAMBERT_SEED``: a = 4, the seed's profile; its in-plane integral is
+* ``LaserProfile.BEER_LAMBERT_SEED``: b = 2, a = 4, the seed's profile; its in-plane integral is
   (1 - K) α P / 2, so a deep body absorbs half of (1 - K) P (SPEC.md).
-* ``LaserProfile.GAUSSIAN_NORMALIZED``: a = 2, the usual 1/e² spot; a deep body absorbs (1 - K) P.
+* ``LaserProfile.GAUSSIAN_NORMALIZED``: b = a, the distribution factor (default 2, the 1/e² spot;
+  He et al. 2003 use 3); a deep body absorbs (1 - K) P.
 
 The entry height z_L is either fixed (``EntryHeight.FIXED``, the seed) or the local free surface
 (``EntryHeight.SURFACE``): the top of the highest particle of the particle's x-y column
@@ -118,6 +119,7 @@ class Laser:
         absorption: α [1/m].
         profile: in-plane shape (see the module docstring).
         entry: how z_L is found; ``entry_height`` [m] is used when FIXED.
+        distribution: a of the normalised Gaussian (ignored by the seed's profile).
     """
 
     path: ScanPath
@@ -127,6 +129,7 @@ class Laser:
     profile: LaserProfile = LaserProfile.BEER_LAMBERT_SEED
     entry: EntryHeight = EntryHeight.FIXED
     entry_height: float = 0.0
+    distribution: float = 2.0
 
     def __post_init__(self):
         if not self.spot_radius > 0.0:
@@ -135,16 +138,24 @@ class Laser:
             raise ValueError(f"laser.reflectivity: must be in [0, 1), got {self.reflectivity}")
         if not self.absorption > 0.0:
             raise ValueError(f"laser.absorption: must be positive, got {self.absorption}")
+        if not self.distribution > 0.0:
+            raise ValueError(f"laser.distribution: must be positive, got {self.distribution}")
 
     @property
     def exponent(self) -> float:
         """a of exp(-a ρ²/r_L²)."""
-        return 4.0 if self.profile == LaserProfile.BEER_LAMBERT_SEED else 2.0
+        return 4.0 if self.profile == LaserProfile.BEER_LAMBERT_SEED else self.distribution
+
+    @property
+    def prefactor(self) -> float:
+        """b of b α P/(π r_L²)."""
+        return 2.0 if self.profile == LaserProfile.BEER_LAMBERT_SEED else self.distribution
 
     def absorbed_fraction(self, depth: float = math.inf) -> float:
         """Share of P absorbed by a laterally infinite body of thickness ``depth`` [m]:
-        (1 - K) (2/a) (1 - exp(-α depth))."""
-        return (1.0 - self.reflectivity) * (2.0 / self.exponent) * (1.0 - math.exp(-self.absorption * depth))
+        (1 - K) (b/a) (1 - exp(-α depth))."""
+        return (1.0 - self.reflectivity) * (self.prefactor / self.exponent) * (
+            1.0 - math.exp(-self.absorption * depth))
 
     def expected_energy(self, t_end: float, depth: float = math.inf) -> float:
         """Energy [J] a body of thickness ``depth`` absorbs by ``t_end`` [s], from the closed form."""
@@ -155,7 +166,7 @@ class Laser:
         centre, power = self.path.at(t)
         z_l = self.entry_height if z_entry is None else z_entry
         rho2 = (x[:, 0] - centre[0]) ** 2 + (x[:, 1] - centre[1]) ** 2
-        peak = (1.0 - self.reflectivity) * 2.0 * self.absorption * power / (math.pi * self.spot_radius**2)
+        peak = (1.0 - self.reflectivity) * self.prefactor * self.absorption * power / (math.pi * self.spot_radius**2)
         return peak * np.exp(-self.exponent * rho2 / self.spot_radius**2) * np.exp(
             -self.absorption * np.abs(z_l - x[:, 2]))
 
@@ -168,6 +179,7 @@ class LaserParams:
     reflectivity: float
     absorption: float
     exponent: float
+    prefactor: float
     entry: int
     entry_height: float
     segment_count: int
@@ -238,7 +250,7 @@ def _laser_heating(
     dxb = xi[0] - beam[0]
     dyb = xi[1] - beam[1]
     r2 = p.spot_radius * p.spot_radius
-    peak = (1.0 - p.reflectivity) * 2.0 * p.absorption * power / (3.14159265358979 * r2)
+    peak = (1.0 - p.reflectivity) * p.prefactor * p.absorption * power / (3.14159265358979 * r2)
     q = peak * wp.exp(-p.exponent * (dxb * dxb + dyb * dyb) / r2) * wp.exp(-p.absorption * wp.abs(z_entry - xi[2]))
     source_rate[i] = source_rate[i] + q / density[i]
 
@@ -266,7 +278,7 @@ class LaserSource:
         lower, upper = (np.asarray(b, dtype=np.float64) for b in bounds)
         p = LaserParams()
         p.spot_radius, p.reflectivity, p.absorption = laser.spot_radius, laser.reflectivity, laser.absorption
-        p.exponent = laser.exponent
+        p.exponent, p.prefactor = laser.exponent, laser.prefactor
         p.entry, p.entry_height = int(laser.entry), laser.entry_height
         p.segment_count = len(path.powers)
         p.column_width = self.dx
