@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 
 __all__ = ["main", "build_parser"]
@@ -111,6 +112,12 @@ def main(argv=None) -> int:
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("sph-slm: interrupted", file=sys.stderr)
+        return EXIT_OTHER
+    except Exception as e:  # a bug, not bad input: one line, the traceback only on request
+        if os.environ.get("SPH_SLM_DEBUG"):
+            raise
+        print(f"sph-slm: internal error: {type(e).__name__}: {_one_line(e)} (set SPH_SLM_DEBUG=1 for the "
+              "traceback)", file=sys.stderr)
         return EXIT_OTHER
 
 

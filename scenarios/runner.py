@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from warp_sph.diagnostics import energy_audit, energy_totals
 from warp_sph.io import (
     append_snapshot,
     read_checkpoint,
@@ -23,6 +24,7 @@ from warp_sph.io import (
     write_text_atomic,
     write_xdmf,
 )
+from warp_sph.model import FLAG_DIRICHLET
 from warp_sph.runtime import resolve_device
 
 from .base import Scenario, Simulation, scenario_named
@@ -90,9 +92,11 @@ def execute_run(request: RunRequest, sim: Simulation, quiet: bool = False) -> di
     out, scenario, config = request.out, request.scenario, request.config
     records: list[dict] = []
     next_output, wall_before = 0, 0.0
+    energy_start = energy_totals(sim.model, sim.state)
     if request.resume:
         sim.state, extra = read_checkpoint(out / "checkpoint.h5", request.device)
         records, next_output, wall_before = extra["records"], extra["next_output"], extra["wall_time_s"]
+        energy_start = extra["energy_start"]
         log.info("resuming %s at t = %.6g s", out, sim.state.clock()[0])
     else:
         if request.force and out.exists():
@@ -101,13 +105,15 @@ def execute_run(request: RunRequest, sim: Simulation, quiet: bool = False) -> di
     write_text_atomic(out / "config.toml", dumps(config))
     checkpoint_every = float(config.get("numerics", {}).get("checkpoint_every_s", 600.0))
     attrs = {"scenario": scenario.name, "dim": sim.model.dim}
+    # the audit closes only where no temperature is prescribed (a Dirichlet particle is a heat bath)
+    audited = not np.any(sim.model.flags.numpy() & FLAG_DIRICHLET)
     start_wall = time.perf_counter()
     start_time, start_step = sim.state.clock()
     last_checkpoint = [time.perf_counter()]
 
     def save_checkpoint(k):
         write_checkpoint(out / "checkpoint.h5", sim.state, {
-            "records": records, "next_output": k,
+            "records": records, "next_output": k, "energy_start": energy_start,
             "wall_time_s": wall_before + time.perf_counter() - start_wall,
         })
         last_checkpoint[0] = time.perf_counter()
@@ -131,7 +137,13 @@ def execute_run(request: RunRequest, sim: Simulation, quiet: bool = False) -> di
             check_finite(snap)
             append_snapshot(out / "particles.h5", snap, attrs)
             write_xdmf(out / "particles.h5", out / "particles.xdmf")
-            records.append(scenario.measure(sim, snap))
+            record = scenario.measure(sim, snap)
+            if audited:
+                record["energy"] = energy_audit(energy_start, energy_totals(sim.model, sim.state))
+                log.info("energy: deposited %.6g J, lost %.6g J, particles %+.6g J, residual %.2e",
+                         record["energy"]["deposited_J"], record["energy"]["lost_J"],
+                         record["energy"]["particle_energy_change_J"], record["energy"]["residual_rel"])
+            records.append(record)
             next_output = k + 1
             save_checkpoint(next_output)
             log.info("t = %.6g s: snapshot %d written", snap["time"], k)
@@ -149,6 +161,8 @@ def execute_run(request: RunRequest, sim: Simulation, quiet: bool = False) -> di
         "wall_time_s": float(wall),
         "particle_steps_per_s": float(sim.model.particle_count * steps / wall) if wall > 0 else 0.0,
     }
+    if audited:
+        summary["energy_audit"] = records[-1]["energy"]
     summary.update(scenario.summarize(config, records, snap))
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     scenario.figures(config, records, out)

@@ -1,0 +1,154 @@
+"""Stationary laser spot melting of steel (SPEC.md 4.3) against He et al. (2003)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from warp_sph import Model, Solver, SolverOptions, State, TimeStepFactors, lattice
+from warp_sph.equations.surface_losses import SurfaceLosses
+from warp_sph.laser import EntryHeight, Laser, LaserProfile, LaserSource, ScanPath
+
+from .base import Scenario, Simulation, register
+from .measure import melt_pool
+from .stefan import material_from
+
+__all__ = ["SpotMeltScenario", "flow_options", "laser_from", "solver_options"]
+
+EXPERIMENT = {"radius_m": 0.48e-3, "depth_m": 0.26e-3}
+
+
+def laser_from(table: dict, path: ScanPath) -> Laser:
+    """A :class:`Laser` from a scenario's ``[laser]`` table."""
+    profiles = {"seed": LaserProfile.BEER_LAMBERT_SEED, "gaussian": LaserProfile.GAUSSIAN_NORMALIZED}
+    return Laser(path, spot_radius=table["spot_radius"], reflectivity=table["reflectivity"],
+                 absorption=table["absorption"], profile=profiles[table["profile"]],
+                 entry=EntryHeight[table.get("entry", "fixed").upper()], entry_height=table.get("entry_height", 0.0),
+                 distribution=table.get("distribution", 2.0))
+
+
+def flow_options(config: dict):
+    """The melt flow of a scenario's ``[flow]`` table, or None when ``flow.enabled`` is false."""
+    from warp_sph.flow import FlowOptions
+
+    table = dict(config["flow"])
+    if not table.pop("enabled"):
+        return None
+    return FlowOptions.from_table(table, config["material"]["liquidus"])
+
+
+def solver_options(num: dict) -> SolverOptions:
+    factors = TimeStepFactors(**{k: num[f"cfl_{k}"] for k in ("acoustic", "viscous", "capillary", "thermal")
+                                 if f"cfl_{k}" in num})
+    return SolverOptions(fixed_dt=num["dt"], max_dt=num["max_dt"], chunk=num["chunk"], factors=factors)
+
+
+@register
+class SpotMeltScenario(Scenario):
+    name = "spot-melt"
+    description = "stationary 1967 W spot on a steel block against He et al. 2003 (SPEC.md 4.3)"
+
+    def build(self, config: dict, device: str) -> Simulation:
+        num, blk = config["numerics"], config["block"]
+        dx = num["dx"]
+        counts = [int(round(blk[k] / dx)) for k in ("length_x", "length_y", "depth")]
+        if min(counts) < 4:
+            raise ValueError(f"numerics.dx: {dx} m leaves fewer than 4 particles across the block")
+        for k, c in zip(("length_x", "length_y", "depth"), counts):
+            if abs(c * dx - blk[k]) > 1e-6 * blk[k]:
+                raise ValueError(f"numerics.dx: {dx} m does not divide block.{k} = {blk[k]} m")
+        material = material_from(config)
+        # top surface at z = 0, beam axis at the origin
+        positions = lattice(3, counts, dx, origin=(-0.5 * blk["length_x"], -0.5 * blk["length_y"], -blk["depth"]))
+        n = len(positions)
+        rho = material.rest_density
+        model = Model.build(dim=3, dx=dx, h_over_dx=num["h_over_dx"], material=material, positions=positions,
+                            mass=np.full(n, rho * dx**3), flags=np.zeros(n), gravity=config["flow"]["gravity"],
+                            device=device)
+        state = State.from_numpy(device, position=positions, density=np.full(n, rho),
+                                 temperature=np.full(n, blk["initial_temperature"]))
+        lz = config["laser"]
+        if lz["off"] <= lz["on"]:
+            raise ValueError(f"laser.off: must be after laser.on ({lz['on']} s), got {lz['off']} s")
+        path = ScanPath.stationary(0.0, 0.0, lz["power"], lz["on"], lz["off"])
+        laser = laser_from(lz, path)
+        lo = config["losses"]
+        sources = [
+            LaserSource(laser, dx, model.bounds, device),
+            SurfaceLosses(lo["convection"], lo["emissivity"], lo["ambient"], 3, num["h_over_dx"], lo["melt_only"]),
+        ]
+        flow = flow_options(config)
+        solver = Solver(model, solver_options(num), heat_sources=sources, **({"flow": flow} if flow else {}))
+        times = sorted({t for t in num["output_times"] if t < num["end_time"]} | {num["end_time"]})
+        threshold = material.liquidus if config["measure"]["melt_threshold"] == "liquidus" else material.solidus
+        return Simulation(model, state, solver, times,
+                          context={"laser": laser, "depth": blk["depth"], "threshold_K": threshold})
+
+    def measure(self, sim: Simulation, snapshot: dict) -> dict:
+        pool = melt_pool(snapshot, (0.0, 0.0), 0.0, sim.context["threshold_K"], sim.model.dx)
+        laser = sim.context["laser"]
+        return {
+            "time_s": snapshot["time"],
+            "melt_pool_radius_m": pool["radius_m"],
+            "melt_pool_depth_m": pool["depth_m"],
+            "melted_particles": pool["melted_particles"],
+            "max_temperature_K": float(np.max(snapshot["peak_temperature"])),
+            "expected_absorbed_energy_J": laser.expected_energy(snapshot["time"], sim.context["depth"]),
+        }
+
+    def summarize(self, config: dict, records: list[dict], snapshot: dict) -> dict:
+        last = records[-1]
+        return {
+            "melt_pool_radius_m": last["melt_pool_radius_m"],
+            "melt_pool_depth_m": last["melt_pool_depth_m"],
+            "max_temperature_K": max(r["max_temperature_K"] for r in records),
+            "deposited_energy_J": last["energy"]["deposited_J"],
+            "expected_absorbed_energy_J": last["expected_absorbed_energy_J"],
+            "experiment_radius_m": EXPERIMENT["radius_m"],
+            "experiment_depth_m": EXPERIMENT["depth_m"],
+            "radius_error_rel": last["melt_pool_radius_m"] / EXPERIMENT["radius_m"] - 1.0,
+            "depth_error_rel": last["melt_pool_depth_m"] / EXPERIMENT["depth_m"] - 1.0,
+            "pool_history": {
+                "time_s": [r["time_s"] for r in records],
+                "radius_m": [r["melt_pool_radius_m"] for r in records],
+                "depth_m": [r["melt_pool_depth_m"] for r in records],
+            },
+        }
+
+    def figures(self, config: dict, records: list[dict], run_dir: Path) -> None:
+        from warp_sph.io import read_snapshots
+
+        from .plotting import pyplot
+
+        plt = pyplot()
+        t = np.array([r["time_s"] for r in records]) * 1e3
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.plot(t, [r["melt_pool_radius_m"] * 1e3 for r in records], "o-", label="radius")
+        ax.plot(t, [r["melt_pool_depth_m"] * 1e3 for r in records], "s-", label="depth")
+        ax.axhline(EXPERIMENT["radius_m"] * 1e3, color="C0", ls="--", lw=0.8, label="radius, He et al.")
+        ax.axhline(EXPERIMENT["depth_m"] * 1e3, color="C1", ls="--", lw=0.8, label="depth, He et al.")
+        ax.set_xlabel("time [ms]")
+        ax.set_ylabel("melt pool [mm]")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(run_dir / "melt_pool.png", dpi=120)
+        plt.close(fig)
+        snap = read_snapshots(run_dir / "particles.h5")[-1]
+        dx = config["numerics"]["dx"]
+        half = np.abs(snap["position"][:, 1]) < 0.5 * dx + 1e-12
+        fig, ax = plt.subplots(figsize=(8, 3.4))
+        p = snap["position"][half]
+        sc = ax.scatter(p[:, 0] * 1e3, p[:, 2] * 1e3, c=snap["temperature"][half], s=8, cmap="inferno",
+                        marker="s", linewidths=0)
+        mat = config["material"]
+        ax.tricontour(p[:, 0] * 1e3, p[:, 2] * 1e3, snap["peak_temperature"][half], levels=[mat["liquidus"]],
+                      colors="c", linewidths=1.0)
+        fig.colorbar(sc, ax=ax, label="temperature [K]")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("z [mm]")
+        ax.set_title(f"half-cut block at y = 0, t = {snap['time'] * 1e3:.2f} ms (cyan: peak T = T_L)")
+        fig.tight_layout()
+        fig.savefig(run_dir / "temperature_section.png", dpi=130)
+        plt.close(fig)
