@@ -180,6 +180,9 @@ def _site_positions(lattice: Lattice, keys) -> np.ndarray:
         x, y = lattice.column_xy(keys[sel, 0], keys[sel, 1], row_shift, x_shift, y_shift)
         out[sel, 0], out[sel, 1] = x, y
     out[:, 2] = (keys[:, 2] + 0.5) * lattice.az
+    if lattice.nx:  # periodic: the hcp row and layer shifts may push x or y past the box
+        out[:, 0] = np.mod(out[:, 0], lattice.nx * lattice.ax)
+        out[:, 1] = np.mod(out[:, 1], lattice.ny * lattice.ay)
     return out
 
 
@@ -233,9 +236,10 @@ def sample_bed(bed, dx: float, substrate_thickness: float, density: float, latti
         raise ValueError(f"substrate_thickness = {substrate_thickness!r} must be a length in metres") from None
     if not (math.isfinite(substrate_thickness) and substrate_thickness >= 0.0):
         raise ValueError(f"substrate_thickness = {substrate_thickness!r} must be >= 0 m")
+    dx = make_lattice(lattice, dx).dx  # checks lattice and dx
+    if len(bed.radii) and dx > 2.0 * float(bed.radii.max()):
+        raise ValueError(f"dx = {dx!r} m is larger than the largest sphere ({2.0 * float(bed.radii.max())!r} m)")
     lat = make_lattice(lattice, dx, bed.box, bed.periodic)
-    if len(bed.radii) and lat.dx > 2.0 * float(bed.radii.max()):
-        raise ValueError(f"dx = {lat.dx!r} m is larger than the largest sphere ({2.0 * float(bed.radii.max())!r} m)")
     centers = np.asarray(bed.centers, dtype=np.float64).reshape(-1, 3)
     radii = np.asarray(bed.radii, dtype=np.float64)
     keys, grains, powers = _sites_in_spheres(lat, centers, radii, bed.periodic, bed.box)

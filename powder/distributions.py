@@ -373,9 +373,11 @@ class Tabulated(SizeDistribution):
 
     def quantile(self, q):
         x, c = self._table
-        # Of a flat run (no particles between its diameters) keep the last point, so that c increases
-        # strictly and a q just above the run's level maps above the gap.
-        keep = np.concatenate([np.diff(c) > 0.0, [True]])
+        # A flat run (no particles between its diameters) keeps its two end points only: np.interp then
+        # maps q below the run's level below the gap and q above it above the gap.
+        flat = np.diff(c) == 0.0
+        keep = np.ones(len(c), dtype=bool)
+        keep[1:-1] = ~(flat[:-1] & flat[1:])
         return np.interp(q, c[keep], x[keep])
 
     def _grid(self):

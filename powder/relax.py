@@ -3,14 +3,21 @@
 Spheres of uniform density move under gravity (-z) and linear spring-dashpot normal contacts
 (frictionless) with each other, the substrate z = 0 and, without periodicity, the side walls:
 
+    m_i dv_i/dt = -m_i g e_z + sum_j F_ij - gamma m_i v_i,
     F_ij = max(0, k delta_ij - c_ij v_n,ij) n_ij,   delta_ij = r_i + r_j - |x_i - x_j|,
-    c_ij = 2 zeta sqrt(k m_ij),  m_ij = m_i m_j / (m_i + m_j),  zeta = 1 (critical damping),
+    c_ij = 2 sqrt(k m_ij) (critical damping),  m_ij = m_i m_j / (m_i + m_j).
 
-plus a weak drag -gamma m_i v_i. Units inside: the mean diameter d, the mass m of a sphere of that
-diameter, the time sqrt(d / g). The stiffness is set by the overlap a sphere of mass m carries on one
-contact, ``overlap_scale`` d (k = m g / (overlap_scale d)); a sphere under a column of n spheres on
-three supports overlaps about n overlap_scale / 3 d. Semi-implicit Euler with dt = 0.1 sqrt(m_min / 2k).
-Its purpose: remove any residual overlap and let the pile take its weight; it does not re-pack.
+Units inside: the mean diameter d, the mass m of a sphere of that diameter, the time sqrt(d / g). The
+stiffness is set by the overlap a sphere of mass m takes on one contact, ``overlap_scale`` d
+(k = m g / (overlap_scale d)); a sphere under a column of n spheres on three supports overlaps about
+n overlap_scale / 3 d. The drag gamma (default 20 sqrt(g / d)) makes the motion overdamped, so that the
+pile takes its weight without impacts. Semi-implicit Euler, dt = 0.1 sqrt(m_min / 2k).
+
+Purpose and limit: it removes any residual overlap and loads the contacts; it is short on purpose. A
+frictionless pile is not a static packing (the oblique pushes of the spheres above make supports roll),
+so a long relaxation would slowly compact the loose rain-and-settle structure, which real powders keep
+through friction. The default 400 steps move spheres by a small fraction of a diameter. At the end,
+spheres that sank into the substrate or a wall (by about overlap_scale d) are put back onto it.
 """
 
 from __future__ import annotations
@@ -87,4 +94,9 @@ def relax(centers, radii, box, periodic: bool = True, steps: int = 400, overlap_
         if periodic:
             x[:, 0] = np.mod(x[:, 0], lx)
             x[:, 1] = np.mod(x[:, 1], ly)
+    # The soft substrate and walls let spheres sink in by ~overlap_scale; put them back on the planes.
+    x[:, 2] = np.maximum(x[:, 2], r)
+    if not periodic:
+        x[:, 0] = np.clip(x[:, 0], r, lx - r)
+        x[:, 1] = np.clip(x[:, 1], r, ly - r)
     return x * length
