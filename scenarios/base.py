@@ -14,7 +14,7 @@ from pathlib import Path
 
 from warp_sph import Model, Solver, State
 
-__all__ = ["Scenario", "Simulation", "REGISTRY", "register", "scenario_named"]
+__all__ = ["REGISTRY", "Scenario", "Simulation", "register", "scenario_named"]
 
 
 @dataclasses.dataclass

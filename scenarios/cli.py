@@ -11,7 +11,7 @@ import logging
 import os
 import sys
 
-__all__ = ["main", "build_parser"]
+__all__ = ["build_parser", "main"]
 
 EXIT_OK, EXIT_OTHER, EXIT_INPUT, EXIT_FAILED = 0, 1, 2, 3
 
@@ -48,11 +48,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue from the folder's checkpoint.h5")
     p.add_argument("--force", action="store_true", help="replace an existing run folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar, warnings only")
+    p.add_argument("--seeds", type=int, metavar="N",
+                   help="an ensemble: one run per powder seed 0..N-1 in DIR/seed-K, widths with a 95 %% CI")
     p.set_defaults(func=_cmd_run)
 
     from powder.cli import add_parser as add_powder_parser
 
+    from .compare import add_parser as add_compare_parser
+
     add_powder_parser(sub)
+    add_compare_parser(sub)
     return parser
 
 
@@ -71,9 +76,12 @@ def _cmd_run(args) -> int:
     from .config import parse_assignment
     from .runner import RunRequest, execute_run, prepare_run
 
+    sets = [parse_assignment(s) for s in args.sets]
+    if args.seeds is not None:
+        return _run_ensemble(args, sets)
     request = RunRequest(
         args.target, out=args.out, device=args.device, preset=args.preset,
-        sets=[parse_assignment(s) for s in args.sets], resume=args.resume, force=args.force,
+        sets=sets, resume=args.resume, force=args.force,
     )
     sim = prepare_run(request)
     try:
@@ -85,6 +93,48 @@ def _cmd_run(args) -> int:
         for k in keys:
             print(f"{k}: {summary[k]}")
         print(f"run folder: {request.out}")
+    return EXIT_OK
+
+
+def _run_ensemble(args, sets) -> int:
+    """One run per powder seed, then the widths' mean and 95 % confidence interval (ensemble.json)."""
+    import json
+    from pathlib import Path
+
+    from warp_sph.io import write_text_atomic
+
+    from .compare import group_widths, load_runs
+    from .config import ConfigError
+    from .runner import RunRequest, execute_run, prepare_run
+
+    if not 1 <= args.seeds <= 1000:
+        raise ConfigError(f"--seeds {args.seeds}: expected 1 to 1000 runs")
+    if any(key == "powder.seed" for key, _ in sets):
+        raise ConfigError("--seeds: sets powder.seed itself; do not --set it as well")
+    first = RunRequest(args.target, device=args.device, preset=args.preset, sets=sets)
+    if "powder" not in first.config or "seed" not in first.config["powder"]:
+        raise ConfigError(f"--seeds: scenario {first.scenario.name} has no powder.seed")
+    root = Path(args.out) if args.out else Path("runs") / f"{first.scenario.name}-{args.preset or 'default'}-seeds"
+    if root.exists() and any(root.iterdir()) and not (args.force or args.resume):
+        raise ConfigError(f"{root}: output folder exists and is not empty (use --force or --resume)")
+    requests = [RunRequest(args.target, out=root / f"seed-{k}", device=args.device, preset=args.preset,
+                           sets=[*sets, ("powder.seed", k)], resume=args.resume and (root / f"seed-{k}").exists(),
+                           force=args.force) for k in range(args.seeds)]
+    sims = [prepare_run(requests[0])]  # input errors surface before anything is written
+    root.mkdir(parents=True, exist_ok=True)
+    for k, request in enumerate(requests):
+        sim = sims.pop() if sims else prepare_run(request)
+        try:
+            execute_run(request, sim, quiet=args.quiet)
+        except (ValueError, OSError) as e:
+            raise _RunError(_one_line(e)) from e
+    members = [f"seed-{k}" for k in range(args.seeds)]
+    groups = group_widths(load_runs([root / m for m in members]))
+    write_text_atomic(root / "ensemble.json", json.dumps({"runs": members, "groups": groups}, indent=2) + "\n")
+    for psd, g in groups.items():
+        print(f"{psd}: melt-track width {g['mean_m'] * 1e6:.2f} +- {g['ci95_m'] * 1e6:.2f} um "
+              f"({g['spread']}, {g['count']} runs)")
+    print(f"ensemble folder: {root}")
     return EXIT_OK
 
 

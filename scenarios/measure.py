@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["melt_pool", "melted"]
+__all__ = ["melt_pool", "melted", "statistics", "track_profile"]
 
 
 def melted(snapshot: dict, threshold: float) -> np.ndarray:
@@ -39,3 +39,36 @@ def melt_pool(snapshot: dict, axis_xy, surface_z: float, threshold: float, dx: f
     radius = float(radial[top].max() + 0.5 * dx) if top.any() else 0.0
     depth = float(surface_z - x[hot, 2].min() + 0.5 * dx)
     return {"radius_m": radius, "depth_m": max(depth, 0.0), "melted_particles": int(hot.sum())}
+
+
+def track_profile(snapshot: dict, threshold: float, dx: float, x_range) -> dict[str, np.ndarray]:
+    """Width and depth of a melt track in sections normal to x (the scan direction).
+
+    Sections are ``dx`` wide and cover ``x_range`` [m]. In each, the width is the widest y extent of
+    the melted particles plus dx [m] (0 where none melted), and the depth the distance from the
+    substrate top z = 0 down to the lowest melted particle plus dx/2 [m] (0 if none melted below 0).
+    Returns arrays ``x`` (section centres), ``width`` and ``depth``, shape [sections].
+    """
+    x = np.asarray(snapshot["position"], dtype=np.float64)
+    hot = melted(snapshot, threshold)
+    edges = np.arange(x_range[0], x_range[1] + 0.5 * dx, dx)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    width = np.zeros(len(centres))
+    depth = np.zeros(len(centres))
+    section = np.searchsorted(edges, x[:, 0], side="right") - 1
+    keep = hot & (section >= 0) & (section < len(centres))
+    for k in np.unique(section[keep]):
+        sel = keep & (section == k)
+        y, z = x[sel, 1], x[sel, 2]
+        width[k] = y.max() - y.min() + dx
+        depth[k] = max(0.0, -z.min() + 0.5 * dx) if z.min() < 0.0 else 0.0
+    return {"x": centres, "width": width, "depth": depth}
+
+
+def statistics(values: np.ndarray) -> dict[str, float]:
+    """mean, std, min and max of a profile (zeros for an empty one)."""
+    values = np.asarray(values, dtype=np.float64)
+    if values.size == 0:
+        return {"mean": 0.0, "std": 0.0, "min": 0.0, "max": 0.0}
+    return {"mean": float(values.mean()), "std": float(values.std()), "min": float(values.min()),
+            "max": float(values.max())}

@@ -22,7 +22,7 @@ from warp_sph import (
 
 from .base import Scenario, Simulation, register
 
-__all__ = ["StefanScenario", "stefan_exact", "front_position"]
+__all__ = ["StefanScenario", "front_position", "stefan_exact"]
 
 
 def stefan_exact(t: float, x: np.ndarray) -> np.ndarray:

@@ -1,0 +1,184 @@
+"""A laser track across a powder layer (SPEC.md 4.4): melt it, measure the track's width and depth."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+import powder
+from warp_sph import FLAG_FIXED, Model, Solver, State
+from warp_sph.equations.surface_losses import SurfaceLosses
+from warp_sph.laser import LaserSource, ScanPath
+
+from .base import Scenario, Simulation, register
+from .measure import statistics, track_profile
+from .spot_melt import flow_options, laser_from, solver_options
+from .stefan import material_from
+
+__all__ = ["TrackScanScenario", "load_bed"]
+
+
+def load_bed(config: dict) -> powder.Bed:
+    """The powder bed: read from ``powder.bed_file`` or generated; ValueError if it does not fit."""
+    pw, sub = config["powder"], config["substrate"]
+    box = (sub["length_x"], sub["length_y"])
+    if pw["bed_file"]:
+        bed = powder.read_bed(pw["bed_file"])
+        if not np.allclose(bed.box, box, rtol=1e-6):
+            raise ValueError(f"powder.bed_file: the bed {pw['bed_file']} is {bed.box[0]:g} x {bed.box[1]:g} m, "
+                             f"the substrate {box[0]:g} x {box[1]:g} m")
+        return bed
+    try:
+        return powder.generate_bed(pw["psd"], box=box, layer_height=pw["layer_height"], seed=pw["seed"],
+                                   relax=pw["relax"])
+    except ValueError as e:
+        raise ValueError(f"powder: {e}") from None
+
+
+@register
+class TrackScanScenario(Scenario):
+    name = "track-scan"
+    description = "a laser track across a powder layer on a 316L substrate; melt-track width (SPEC.md 4.4)"
+
+    def build(self, config: dict, device: str) -> Simulation:
+        num, sub, lz = config["numerics"], config["substrate"], config["laser"]
+        dx = num["dx"]
+        material = material_from(config)
+        bed = load_bed(config)
+        particles = powder.sample_bed(bed, dx, sub["thickness"], material.rest_density)
+        positions = particles.position
+        bottom = positions[:, 2].min()
+        fixed = positions[:, 2] < bottom + (sub["fixed_layers"] - 0.5) * dx
+        flags = np.where(fixed, FLAG_FIXED, 0).astype(np.int32)
+        model = Model.build(dim=3, dx=dx, h_over_dx=num["h_over_dx"], material=material, positions=positions,
+                            mass=particles.mass, flags=flags, gravity=config["flow"]["gravity"], device=device)
+        n = len(positions)
+        state = State.from_numpy(device, position=positions, density=np.full(n, material.rest_density),
+                                 temperature=np.full(n, sub["initial_temperature"]))
+        start = (lz["start_x"], 0.5 * sub["length_y"])
+        end_x = lz["start_x"] + lz["speed"] * num["end_time"]
+        if not (0.0 <= lz["start_x"] and end_x <= sub["length_x"]):
+            raise ValueError(f"laser.speed: the track from x = {lz['start_x']:g} m to {end_x:g} m leaves the "
+                             f"substrate (0 to {sub['length_x']:g} m)")
+        path = ScanPath.straight(start, (end_x, start[1]), lz["speed"], lz["power"])
+        laser = laser_from(lz, path)
+        lo = config["losses"]
+        sources = [
+            LaserSource(laser, dx, model.bounds, device),
+            SurfaceLosses(lo["convection"], lo["emissivity"], lo["ambient"], 3, num["h_over_dx"], lo["melt_only"]),
+        ]
+        solver = Solver(model, solver_options(num), heat_sources=sources, flow=flow_options(config))
+        times = sorted({t for t in num["output_times"] if t < num["end_time"]} | {num["end_time"]})
+        # the body the beam crosses: the substrate plus the bed's equivalent solid thickness
+        depth = particles.substrate_thickness + bed.packing_fraction * bed.layer_height
+        context = {"laser": laser, "depth": depth, "packing_fraction": bed.packing_fraction,
+                   "threshold_K": config["measure"]["melt_threshold_K"], "grains": len(bed.radii),
+                   "volume_error": particles.volume_error}
+        return Simulation(model, state, solver, times, context=context)
+
+    def measure(self, sim: Simulation, snapshot: dict) -> dict:
+        """Width and depth over the steady part: from the track's start plus one spot diameter to the
+        beam's position minus one spot diameter."""
+        lz = sim.context["laser"]
+        dx = sim.model.dx
+        x_beam = lz.path.at(min(snapshot["time"], lz.path.end_time * (1 - 1e-12)))[0][0]
+        lo = lz.path.starts[0][0] + 2.0 * lz.spot_radius
+        hi = x_beam - 2.0 * lz.spot_radius
+        whole = track_profile(snapshot, sim.context["threshold_K"], dx, (0.0, float(sim.model.bounds[1][0]) + dx))
+        steady = (whole["x"] >= lo) & (whole["x"] <= hi)
+        return {
+            "time_s": snapshot["time"],
+            "beam_x_m": float(x_beam),
+            "steady_from_m": float(lo),
+            "steady_to_m": float(hi),
+            "width": statistics(whole["width"][steady]),
+            "depth": statistics(whole["depth"][steady]),
+            "continuous": bool(steady.any() and np.all(whole["width"][steady] > 0.0)),
+            "max_temperature_K": float(np.max(snapshot["peak_temperature"])),
+            "expected_absorbed_energy_J": lz.expected_energy(snapshot["time"], sim.context["depth"]),
+            "packing_fraction": sim.context["packing_fraction"],
+            "profile": {k: v.tolist() for k, v in whole.items()},
+        }
+
+    def summarize(self, config: dict, records: list[dict], snapshot: dict) -> dict:
+        last = records[-1]
+        return {
+            "melt_track_width_m": last["width"],
+            "melt_track_depth_m": last["depth"],
+            "track_continuous": last["continuous"],
+            "deposited_energy_J": last["energy"]["deposited_J"],
+            "expected_absorbed_energy_J": last["expected_absorbed_energy_J"],
+            "packing_fraction": last["packing_fraction"],
+            "psd": config["powder"]["psd"],
+            "powder_seed": config["powder"]["seed"],
+            "max_temperature_K": max(r["max_temperature_K"] for r in records),
+            "steady_part_m": [last["steady_from_m"], last["steady_to_m"]],
+        }
+
+    def figures(self, config: dict, records: list[dict], run_dir: Path) -> None:
+        from warp_sph.io import read_snapshots
+
+        from .plotting import pyplot
+
+        last = records[-1]
+        profile = last["profile"]
+        with open(run_dir / "width_profile.csv", "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["x_m", "width_m", "depth_m", "steady"])
+            for x, w, d in zip(profile["x"], profile["width"], profile["depth"]):
+                writer.writerow([f"{x:.6e}", f"{w:.6e}", f"{d:.6e}",
+                                 int(last["steady_from_m"] <= x <= last["steady_to_m"])])
+        plt = pyplot()
+        snaps = read_snapshots(run_dir / "particles.h5")
+        threshold = config["measure"]["melt_threshold_K"]
+        dx = config["numerics"]["dx"]
+        ly = config["substrate"]["length_y"]
+        fig, axes = plt.subplots(len(snaps), 2, figsize=(12, 2.6 * len(snaps)), squeeze=False)
+        for row, snap in zip(axes, snaps):
+            p, t = snap["position"], snap["temperature"]
+            top = _column_tops(p, dx)
+            sc = row[0].scatter(p[top, 0] * 1e3, p[top, 1] * 1e3, c=t[top], s=3, cmap="inferno", vmin=298,
+                                vmax=max(threshold * 1.5, float(t.max())), linewidths=0)
+            row[0].set_title(f"top view, t = {snap['time'] * 1e3:.2f} ms")
+            row[0].set_aspect("equal")
+            mid = np.abs(p[:, 1] - 0.5 * ly) < 0.5 * dx + 1e-12
+            row[1].scatter(p[mid, 0] * 1e3, p[mid, 2] * 1e3, c=t[mid], s=4, cmap="inferno", vmin=298,
+                           vmax=max(threshold * 1.5, float(t.max())), linewidths=0)
+            row[1].set_title("side view, section y = Ly/2")
+            row[1].set_aspect("equal")
+            fig.colorbar(sc, ax=row.tolist(), label="T [K]", fraction=0.03)
+        for ax in axes[-1]:
+            ax.set_xlabel("x [mm]")
+        fig.savefig(run_dir / "temperature.png", dpi=120)
+        plt.close(fig)
+        snap = snaps[-1]
+        p = snap["position"]
+        hot = snap["peak_temperature"] >= threshold
+        fig, (ax, ax_w) = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+        ax.scatter(p[~hot, 0] * 1e3, p[~hot, 1] * 1e3, s=1, c="0.8", linewidths=0)
+        ax.scatter(p[hot, 0] * 1e3, p[hot, 1] * 1e3, s=2, c="C3", linewidths=0)
+        ax.set_aspect("equal")
+        ax.set_ylabel("y [mm]")
+        ax.set_title(f"melted (peak T >= {threshold:g} K) from above, psd {config['powder']['psd']}")
+        ax_w.plot(np.array(profile["x"]) * 1e3, np.array(profile["width"]) * 1e6, "-", label="width")
+        ax_w.plot(np.array(profile["x"]) * 1e3, np.array(profile["depth"]) * 1e6, "-", label="depth")
+        ax_w.axvspan(last["steady_from_m"] * 1e3, last["steady_to_m"] * 1e3, color="0.9", zorder=0)
+        ax_w.set_xlabel("x [mm]")
+        ax_w.set_ylabel("[um]")
+        ax_w.legend()
+        fig.tight_layout()
+        fig.savefig(run_dir / "melt_track.png", dpi=120)
+        plt.close(fig)
+
+
+def _column_tops(position: np.ndarray, dx: float) -> np.ndarray:
+    """Index of the highest particle of each dx-wide x-y column."""
+    ij = np.floor(position[:, :2] / dx).astype(np.int64)
+    key = (ij[:, 0] - ij[:, 0].min()) * (ij[:, 1].max() - ij[:, 1].min() + 1) + (ij[:, 1] - ij[:, 1].min())
+    order = np.lexsort((-position[:, 2], key))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = key[order][1:] != key[order][:-1]
+    return order[first]
+
