@@ -5,8 +5,10 @@ os.replace, so an error leaves no half-written file behind (and an older file, i
 
 Bed file (CONTRACT.md): datasets ``centers`` (M, 3) [m], ``radii`` (M,) [m]; root attributes ``box``
 (Lx, Ly) [m], ``layer_height`` [m], ``seed``, ``psd`` (spec string), ``packing_fraction`` (phi_layer),
-and also ``periodic``, ``relaxed``, ``units`` = "SI", the mean coordination number, largest overlap
-[diameters]; dataset ``rained_diameters`` (K,) [m] when known.
+and also ``periodic``, ``relaxed``, ``units`` = "SI", ``sphere_count``, ``mean_coordination``,
+``max_overlap_diameters``, ``mean_diameter`` [m]; with dataset ``rained_diameters`` (K,) [m] (every sphere
+dropped before the cut) also the cut's bias on the size distribution, ``rained_mean_diameter`` [m],
+``cut_bias_mean_diameter`` and ``cut_bias_d50_volume`` (relative changes).
 
 Particle file: datasets ``position`` (N, 3) [m], ``mass`` (N,) [kg], ``grain`` (N,) int64 (-1 for the
 substrate), ``volume`` (N,) [m^3]; root attributes ``dx`` [m], ``density`` [kg/m^3], ``lattice``,
@@ -23,7 +25,7 @@ import h5py
 import numpy as np
 
 from .discretize import ParticleSet
-from .metrics import coordination_numbers, max_overlap
+from .metrics import coordination_numbers, max_overlap, volume_quantile
 from .packing import Bed
 
 __all__ = ["check_output_path", "export_bed_mesh", "plot_bed", "read_bed", "read_particles", "write_bed",
@@ -80,6 +82,14 @@ def write_bed(bed: Bed, path: str) -> None:
             f.attrs["mean_coordination"] = float(np.mean(coordination_numbers(
                 bed.centers, bed.radii, bed.box, bed.periodic, tolerance=1e-3 if bed.relaxed else 1e-6)))
             f.attrs["max_overlap_diameters"] = max_overlap(bed.centers, bed.radii, bed.box, bed.periodic)
+            f.attrs["mean_diameter"] = float(np.mean(2.0 * bed.radii))
+            if bed.rained_diameters is not None and len(bed.rained_diameters):
+                # the recoater cut's bias on the size distribution
+                rained = float(np.mean(bed.rained_diameters))
+                f.attrs["rained_mean_diameter"] = rained
+                f.attrs["cut_bias_mean_diameter"] = float(np.mean(2.0 * bed.radii)) / rained - 1.0
+                f.attrs["cut_bias_d50_volume"] = float(volume_quantile(2.0 * bed.radii, 0.5)
+                                                       / volume_quantile(bed.rained_diameters, 0.5)) - 1.0
 
 
 def _open(path: str, what: str) -> h5py.File:
