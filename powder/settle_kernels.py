@@ -29,11 +29,6 @@ FLOOR = wp.constant(-1)
 
 
 @wp.func
-def f64(x: float):
-    return wp.float64(x)
-
-
-@wp.func
 def wrap_index(i: int, n: int):
     return ((i % n) + n) % n
 
@@ -70,8 +65,8 @@ def image_of(c: wp.vec3d, ref: wp.vec3d, lx: wp.float64, ly: wp.float64, periodi
     """Periodic image of c nearest to ref in x and y."""
     if periodic == 0:
         return c
-    sx = lx * wp.floor((c[0] - ref[0]) / lx + f64(0.5))
-    sy = ly * wp.floor((c[1] - ref[1]) / ly + f64(0.5))
+    sx = lx * wp.floor((c[0] - ref[0]) / lx + wp.float64(0.5))
+    sy = ly * wp.floor((c[1] - ref[1]) / ly + wp.float64(0.5))
     return wp.vec3d(c[0] - sx, c[1] - sy, c[2])
 
 
@@ -92,14 +87,14 @@ def wrap_point(p: wp.vec3d, lx: wp.float64, ly: wp.float64, periodic: int):
 def decreasing_root(k: wp.float64, a: wp.float64, b: wp.float64, lo: wp.float64):
     """Smallest phi >= lo (within one turn) where K + a cos(phi) + b sin(phi) falls through zero;
     1e300 if it never does."""
-    big = f64(1.0e300)
+    big = wp.float64(1.0e300)
     r = wp.sqrt(a * a + b * b)
-    if r < f64(1.0e-300):
+    if r < wp.float64(1.0e-300):
         return big
     x = -k / r
-    if x <= f64(-1.0) or x >= f64(1.0):
+    if x <= wp.float64(-1.0) or x >= wp.float64(1.0):
         return big
-    two_pi = f64(6.283185307179586)
+    two_pi = wp.float64(6.283185307179586)
     # K + r cos(phi - beta) falls through zero where sin(phi - beta) > 0.
     phi = wp.atan2(b, a) + wp.acos(x)
     phi = phi - two_pi * wp.floor((phi - lo) / two_pi)
@@ -137,20 +132,20 @@ def gather_contacts(
     if p[2] - r < tol or forced == FLOOR:
         t_kind[m] = 1
         t_idx[m] = FLOOR
-        t_vec[m] = wp.vec3d(f64(0.0), f64(0.0), f64(1.0))
+        t_vec[m] = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(1.0))
         t_val[m] = r
         m += 1
     if periodic == 0:
         for w in range(4):
-            nrm = wp.vec3d(f64(1.0), f64(0.0), f64(0.0))
+            nrm = wp.vec3d(wp.float64(1.0), wp.float64(0.0), wp.float64(0.0))
             off = r
             if w == 1:
-                nrm = wp.vec3d(f64(-1.0), f64(0.0), f64(0.0))
+                nrm = wp.vec3d(wp.float64(-1.0), wp.float64(0.0), wp.float64(0.0))
                 off = r - lx
             if w == 2:
-                nrm = wp.vec3d(f64(0.0), f64(1.0), f64(0.0))
+                nrm = wp.vec3d(wp.float64(0.0), wp.float64(1.0), wp.float64(0.0))
             if w == 3:
-                nrm = wp.vec3d(f64(0.0), f64(-1.0), f64(0.0))
+                nrm = wp.vec3d(wp.float64(0.0), wp.float64(-1.0), wp.float64(0.0))
                 off = r - ly
             if (wp.dot(nrm, p) - off < tol or forced == -2 - w) and m < max_contacts:
                 t_kind[m] = 1
@@ -158,7 +153,7 @@ def gather_contacts(
                 t_vec[m] = nrm
                 t_val[m] = off
                 m += 1
-    reach = r + f64(0.5)
+    reach = r + wp.float64(0.5)
     x0, cx = axis_range(p[0] - reach, p[0] + reach, cwx, nx, periodic)
     y0, cy = axis_range(p[1] - reach, p[1] + reach, cwy, ny, periodic)
     z0 = wp.clamp(int(wp.floor(p[2] - reach)), 0, nz - 1)
@@ -179,7 +174,7 @@ def gather_contacts(
                         big_r = r + radii[j]
                         for sx in range(-mx, mx + 1):
                             for sy in range(-my, my + 1):
-                                c = nearest + wp.vec3d(wp.float64(sx) * lx, wp.float64(sy) * ly, f64(0.0))
+                                c = nearest + wp.vec3d(wp.float64(sx) * lx, wp.float64(sy) * ly, wp.float64(0.0))
                                 gap = wp.length(p - c) - big_r
                                 near = wp.int32(0)
                                 if gap < tol:
@@ -202,8 +197,8 @@ def kkt_direction(m: int, t_n: wp.array(dtype=wp.vec3d), eps: wp.float64):
 
     Subsets of the contacts are tried by increasing size, so that in a tie the sphere leaves a contact.
     """
-    g = wp.vec3d(f64(0.0), f64(0.0), f64(-1.0))
-    zero = wp.vec3d(f64(0.0), f64(0.0), f64(0.0))
+    g = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(-1.0))
+    zero = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
     # size 0: free fall
     ok = wp.int32(1)
     for j in range(m):
@@ -229,8 +224,8 @@ def kkt_direction(m: int, t_n: wp.array(dtype=wp.vec3d), eps: wp.float64):
             na = t_n[a]
             nb = t_n[b]
             c = wp.dot(na, nb)
-            det = f64(1.0) - c * c
-            if det > f64(1.0e-12):
+            det = wp.float64(1.0) - c * c
+            if det > wp.float64(1.0e-12):
                 mua = (na[2] - c * nb[2]) / det
                 mub = (nb[2] - c * na[2]) / det
                 if mua >= -eps and mub >= -eps:
@@ -249,8 +244,8 @@ def kkt_direction(m: int, t_n: wp.array(dtype=wp.vec3d), eps: wp.float64):
                 nb = t_n[ib]
                 nc = t_n[ic]
                 mat = wp.mat33d(na[0], nb[0], nc[0], na[1], nb[1], nc[1], na[2], nb[2], nc[2])
-                if wp.abs(wp.determinant(mat)) > f64(1.0e-12):
-                    forces = wp.inverse(mat) * wp.vec3d(f64(0.0), f64(0.0), f64(1.0))
+                if wp.abs(wp.determinant(mat)) > wp.float64(1.0e-12):
+                    forces = wp.inverse(mat) * wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(1.0))
                     if forces[0] >= -eps and forces[1] >= -eps and forces[2] >= -eps:
                         return zero, 3, ia, ib, ic, 1
     return zero, 0, -1, -1, -1, 0
@@ -268,7 +263,7 @@ def line_event(
     best = p0[2] - r  # the substrate
     best_id = wp.int32(FLOOR)
     best_layer = wp.int32(-1000)
-    reach = r + f64(0.5)
+    reach = r + wp.float64(0.5)
     x0, cx = axis_range(p0[0] - reach, p0[0] + reach, cwx, nx, periodic)
     y0, cy = axis_range(p0[1] - reach, p0[1] + reach, cwy, ny, periodic)
     iz_top = wp.clamp(int(wp.floor(p0[2])), 0, nz - 1)
@@ -290,7 +285,7 @@ def line_event(
                     if j != i_self:
                         nearest = image_of(centers[j], p0, lx, ly, periodic)
                         big_r = r + radii[j]
-                        lo = f64(-1.0e-12)
+                        lo = wp.float64(-1.0e-12)
                         if in_list(j, t_idx, m) == 1:
                             lo = lo_touch
                         for sx in range(-mx, mx + 1):
@@ -306,7 +301,7 @@ def line_event(
                                         best_layer = wp.min(int(wp.floor(nearest[2])), nz - 1)
                     j = nxt[j]
         iz -= 1
-    return wp.max(best, f64(0.0)), best_id
+    return wp.max(best, wp.float64(0.0)), best_id
 
 
 @wp.kernel
@@ -344,14 +339,14 @@ def rain_kernel(
     status[i]: number of contact events the sphere went through; -1 if it hit max_events, -2 if no
     direction could be found (degenerate contacts); the sphere is left where it was in both cases.
     """
-    tol = f64(1.0e-9)
-    eps = f64(1.0e-10)
-    lo_touch = f64(1.0e-6)
-    two_pi = f64(6.283185307179586)
+    tol = wp.float64(1.0e-9)
+    eps = wp.float64(1.0e-10)
+    lo_touch = wp.float64(1.0e-6)
+    two_pi = wp.float64(6.283185307179586)
     for i in range(start, end):
         r = radii[i]
         d = drops[i - start]
-        p = wp.vec3d(d[0], d[1], zmax[0] + f64(1.0) + r)
+        p = wp.vec3d(d[0], d[1], zmax[0] + wp.float64(1.0) + r)
         forced = wp.int32(NO_CONTACT)
         n_events = wp.int32(0)
         state = wp.int32(0)
@@ -364,7 +359,7 @@ def rain_kernel(
             if ok == 0:
                 state = -2
                 continue
-            if wp.length(v) < f64(1.0e-12):
+            if wp.length(v) < wp.float64(1.0e-12):
                 state = 1
                 continue
             if n_events >= max_events:
@@ -393,7 +388,7 @@ def rain_kernel(
             if n_sph == 0:
                 fall, hit = line_event(p, r, m, i, centers, radii, head, nxt, lx, ly, nx, ny, nz, cwx, cwy,
                                        periodic, mx, my, t_idx, lo_touch)
-                p = wrap_point(p - wp.vec3d(f64(0.0), f64(0.0), fall), lx, ly, periodic)
+                p = wrap_point(p - wp.vec3d(wp.float64(0.0), wp.float64(0.0), fall), lx, ly, periodic)
                 forced = hit
                 continue
             # (Warp evaluates both sides of 'and': index with a valid slot)
@@ -411,12 +406,12 @@ def rain_kernel(
                 nrm = t_vec[pl]
                 c0 = ca + wp.dot(p - ca, nrm) * nrm
             rho = wp.length(p - c0)
-            if rho < f64(1.0e-12):
+            if rho < wp.float64(1.0e-12):
                 state = 1
                 continue
             e1 = (p - c0) / rho
             e2 = wp.normalize(v - wp.dot(v, e1) * e1)
-            phi_end = wp.atan2(e2[2], e1[2]) + f64(3.141592653589793)
+            phi_end = wp.atan2(e2[2], e1[2]) + wp.float64(3.141592653589793)
             best = phi_end
             best_id = wp.int32(NO_CONTACT)
             # contact forces: mu = G^-1 n_z, with n_z(phi) = P + Q cos(phi) + W sin(phi)
@@ -426,14 +421,14 @@ def rain_kernel(
             qa = rho * e1[2] / ra
             wa = rho * e2[2] / ra
             if ns == 1:
-                best = wp.min(best, decreasing_root(pa, qa, wa, f64(0.0)))
+                best = wp.min(best, decreasing_root(pa, qa, wa, wp.float64(0.0)))
             else:
                 other = s_b
                 if n_sph == 1:
                     other = pl
                 pb = t_n[other][2]
-                qb = f64(0.0)
-                wb = f64(0.0)
+                qb = wp.float64(0.0)
+                wb = wp.float64(0.0)
                 if t_kind[other] == 0:
                     cb = t_vec[other]
                     rb = t_val[other]
@@ -441,32 +436,32 @@ def rain_kernel(
                     qb = rho * e1[2] / rb
                     wb = rho * e2[2] / rb
                 c = wp.dot(t_n[s_a], t_n[other])
-                det = f64(1.0) - c * c
+                det = wp.float64(1.0) - c * c
                 best = wp.min(best, decreasing_root((pa - c * pb) / det, (qa - c * qb) / det,
-                                                    (wa - c * wb) / det, f64(0.0)))
+                                                    (wa - c * wb) / det, wp.float64(0.0)))
                 best = wp.min(best, decreasing_root((pb - c * pa) / det, (qb - c * qa) / det,
-                                                    (wb - c * wa) / det, f64(0.0)))
+                                                    (wb - c * wa) / det, wp.float64(0.0)))
             # the substrate and the walls
             for w in range(5):
                 if w == 0 or periodic == 0:
-                    nrm = wp.vec3d(f64(0.0), f64(0.0), f64(1.0))
+                    nrm = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(1.0))
                     off = r
                     pid = wp.int32(FLOOR)
                     if w == 1:
-                        nrm = wp.vec3d(f64(1.0), f64(0.0), f64(0.0))
+                        nrm = wp.vec3d(wp.float64(1.0), wp.float64(0.0), wp.float64(0.0))
                     if w == 2:
-                        nrm = wp.vec3d(f64(-1.0), f64(0.0), f64(0.0))
+                        nrm = wp.vec3d(wp.float64(-1.0), wp.float64(0.0), wp.float64(0.0))
                         off = r - lx
                     if w == 3:
-                        nrm = wp.vec3d(f64(0.0), f64(1.0), f64(0.0))
+                        nrm = wp.vec3d(wp.float64(0.0), wp.float64(1.0), wp.float64(0.0))
                     if w == 4:
-                        nrm = wp.vec3d(f64(0.0), f64(-1.0), f64(0.0))
+                        nrm = wp.vec3d(wp.float64(0.0), wp.float64(-1.0), wp.float64(0.0))
                         off = r - ly
                     if w > 0:
                         pid = -1 - w
                     active = pl >= 0 and t_idx[wp.max(pl, 0)] == pid
                     if not active:
-                        lo = f64(-1.0e-12)
+                        lo = wp.float64(-1.0e-12)
                         if in_list(pid, t_idx, m) == 1:
                             lo = lo_touch
                         phi = decreasing_root(wp.dot(nrm, c0) - off, rho * wp.dot(nrm, e1),
@@ -475,7 +470,7 @@ def rain_kernel(
                             best = phi
                             best_id = pid
             # spheres near the circle
-            reach = rho + r + f64(0.5)
+            reach = rho + r + wp.float64(0.5)
             x0, cx = axis_range(c0[0] - reach, c0[0] + reach, cwx, nx, periodic)
             y0, cy = axis_range(c0[1] - reach, c0[1] + reach, cwy, ny, periodic)
             z0 = wp.clamp(int(wp.floor(c0[2] - reach)), 0, nz - 1)
@@ -497,23 +492,23 @@ def rain_kernel(
                             if j != i and j != ka and j != kb:
                                 nearest = image_of(centers[j], c0, lx, ly, periodic)
                                 big_r = r + radii[j]
-                                lo = f64(-1.0e-12)
+                                lo = wp.float64(-1.0e-12)
                                 if in_list(j, t_idx, m) == 1:
                                     lo = lo_touch
                                 for sx in range(-mx, mx + 1):
                                     for sy in range(-my, my + 1):
-                                        shift = wp.vec3d(wp.float64(sx) * lx, wp.float64(sy) * ly, f64(0.0))
+                                        shift = wp.vec3d(wp.float64(sx) * lx, wp.float64(sy) * ly, wp.float64(0.0))
                                         u = c0 - nearest - shift
                                         uu = wp.dot(u, u)
                                         if uu < (rho + big_r) * (rho + big_r):
                                             phi = decreasing_root(uu + rho * rho - big_r * big_r,
-                                                                  f64(2.0) * rho * wp.dot(u, e1),
-                                                                  f64(2.0) * rho * wp.dot(u, e2), lo)
+                                                                  wp.float64(2.0) * rho * wp.dot(u, e1),
+                                                                  wp.float64(2.0) * rho * wp.dot(u, e2), lo)
                                             if phi < best:
                                                 best = phi
                                                 best_id = j
                             j = nxt[j]
-            best = wp.clamp(best, f64(0.0), two_pi)
+            best = wp.clamp(best, wp.float64(0.0), two_pi)
             p = wrap_point(c0 + rho * (wp.cos(best) * e1 + wp.sin(best) * e2), lx, ly, periodic)
             forced = best_id
         if state > 0:

@@ -182,3 +182,21 @@ def test_bad_bed_input(kwargs, words):
     assert "\n" not in message
     for word in words:
         assert word in message
+
+
+def test_support_check_itself():
+    # Three touching spheres on the substrate and a fourth in their pocket (a regular tetrahedron of edge
+    # d: the top centre is d sqrt(2/3) above the others) is held; moved sideways onto one sphere, or
+    # lifted, it is not.
+    d, r = 1.0, 0.5
+    base = np.array([[0.0, 0.0, r], [d, 0.0, r], [d / 2, d * math.sqrt(3) / 2, r]]) + [5.0, 5.0, 0.0]
+    apex = base.mean(axis=0) + [0.0, 0.0, d * math.sqrt(2.0 / 3.0)]
+    radii = np.full(4, r)
+    box = (20.0, 20.0)
+    assert np.all(support_check(np.vstack([base, apex]), radii, box))
+    off = base[0] + [0.3 * d, 0.0, math.sqrt(d**2 - (0.3 * d) ** 2)]  # touching sphere 0 only
+    assert list(support_check(np.vstack([base, off]), radii, box)) == [True, True, True, False]
+    lifted = apex + [0.0, 0.0, 1e-6]
+    assert not support_check(np.vstack([base, lifted]), radii, box)[3]
+    assert max_overlap(np.vstack([base, apex - [0.0, 0.0, 0.01]]), radii, box) == pytest.approx(
+        0.01 * math.sqrt(2.0 / 3.0), rel=0.01)
