@@ -53,35 +53,38 @@ def relax(centers, radii, box, periodic: bool = True, steps: int = 400, overlap_
     dt = 0.1 * np.sqrt(mass.min() / (2.0 * k))
     v = np.zeros_like(x)
     skin = 0.05
-    i = j = np.zeros(0, dtype=np.int64)
+    planes = [(2, 1.0, 0.0)]
+    if not periodic:
+        planes += [(0, 1.0, 0.0), (0, -1.0, -lx), (1, 1.0, 0.0), (1, -1.0, -ly)]
     x_built = None
     for _ in range(steps):
         if x_built is None or np.max(np.abs(x - x_built)) > 0.25 * skin:
+            # Between rebuilds the pairs, their periodic shifts and constants stay fixed.
+            if periodic:
+                x[:, 0] = np.mod(x[:, 0], lx)
+                x[:, 1] = np.mod(x[:, 1], ly)
             i, j, _gap = contact_pairs(x, r, (lx, ly), periodic, tolerance=skin)
+            shift = np.zeros((len(i), 3))
+            if periodic:
+                shift[:, 0] = -lx * np.round((x[i, 0] - x[j, 0]) / lx)
+                shift[:, 1] = -ly * np.round((x[i, 1] - x[j, 1]) / ly)
+            reach = r[i] + r[j]
+            damping = 2.0 * np.sqrt(k * mass[i] * mass[j] / (mass[i] + mass[j]))
+            owners = np.concatenate([i, j])
             x_built = x.copy()
         force = np.zeros_like(x)
         force[:, 2] -= mass
         if len(i):
-            delta = x[i] - x[j]
-            if periodic:
-                delta[:, 0] -= lx * np.round(delta[:, 0] / lx)
-                delta[:, 1] -= ly * np.round(delta[:, 1] / ly)
-            dist = np.linalg.norm(delta, axis=1)
+            delta = x[i] - x[j] + shift
+            dist = np.sqrt(np.einsum("ij,ij->i", delta, delta))
             n = delta / dist[:, None]
-            overlap = r[i] + r[j] - dist
-            touching = overlap > 0.0
-            n, overlap = n[touching], overlap[touching]
-            ii, jj = i[touching], j[touching]
-            m_pair = mass[ii] * mass[jj] / (mass[ii] + mass[jj])
-            v_n = np.einsum("ij,ij->i", v[ii] - v[jj], n)
-            f = np.maximum(k * overlap - 2.0 * np.sqrt(k * m_pair) * v_n, 0.0)
+            overlap = reach - dist
+            v_n = np.einsum("ij,ij->i", v[i] - v[j], n)
+            f = np.where(overlap > 0.0, np.maximum(k * overlap - damping * v_n, 0.0), 0.0)
             fn = f[:, None] * n
             for axis in range(3):
-                force[:, axis] += np.bincount(ii, weights=fn[:, axis], minlength=m)
-                force[:, axis] -= np.bincount(jj, weights=fn[:, axis], minlength=m)
-        planes = [(2, 1.0, 0.0)]
-        if not periodic:
-            planes += [(0, 1.0, 0.0), (0, -1.0, -lx), (1, 1.0, 0.0), (1, -1.0, -ly)]
+                force[:, axis] += np.bincount(owners, weights=np.concatenate([fn[:, axis], -fn[:, axis]]),
+                                              minlength=m)
         for axis, sign, offset in planes:
             overlap = r - (sign * x[:, axis] - offset)
             hit = overlap > 0.0
@@ -91,9 +94,11 @@ def relax(centers, radii, box, periodic: bool = True, steps: int = 400, overlap_
                 force[hit, axis] += sign * f
         v += dt * (force / mass[:, None] - drag * v)
         x += dt * v
-        if periodic:
-            x[:, 0] = np.mod(x[:, 0], lx)
-            x[:, 1] = np.mod(x[:, 1], ly)
+    if periodic:
+        x[:, 0] = np.mod(x[:, 0], lx)
+        x[:, 1] = np.mod(x[:, 1], ly)
+        x[x[:, 0] >= lx, 0] = 0.0
+        x[x[:, 1] >= ly, 1] = 0.0
     # The soft substrate and walls let spheres sink in by ~overlap_scale; put them back on the planes.
     x[:, 2] = np.maximum(x[:, 2], r)
     if not periodic:

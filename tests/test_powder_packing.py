@@ -200,3 +200,34 @@ def test_support_check_itself():
     assert not support_check(np.vstack([base, lifted]), radii, box)[3]
     assert max_overlap(np.vstack([base, apex - [0.0, 0.0, 0.01]]), radii, box) == pytest.approx(
         0.01 * math.sqrt(2.0 / 3.0), rel=0.01)
+
+
+def test_layer_is_complete_when_raining_stops():
+    # Raining stops after two batches that all came to rest above H; ten more batches must not put a
+    # single sphere under the blade (else the layer would depend on when raining stopped).
+    from powder.packing import RainSettler
+
+    dist, box, height = parse_psd("uniform:17e-6:25e-6"), (0.5e-3, 0.16e-3), 0.03e-3
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        pile = rain_to_height(dist, box, height, rng)
+        settler = RainSettler(box, dist.bounds[1], expected_height=4 * height)
+        settler.drop(2 * pile.radii, _replay_uniforms(seed, dist, box, len(pile.radii)))
+        assert np.array_equal(settler.packing().centers, pile.centers)  # same rain, replayed
+        batch = math.ceil(box[0] * box[1] / dist.moment(2))
+        for _ in range(10):
+            d = dist.sample(batch, rng)
+            settler.drop(d, rng.random((batch, 2)))
+        more = settler.packing()
+        assert np.sum(more.centers[:, 2] + more.radii <= height) == np.sum(pile.centers[:, 2] + pile.radii <= height)
+
+
+def _replay_uniforms(seed, dist, box, count):
+    """The drop points rain_to_height drew: per batch, diameters first, then (batch, 2) uniforms."""
+    rng = np.random.default_rng(seed)
+    batch = math.ceil(box[0] * box[1] / dist.moment(2))
+    uniforms = []
+    while sum(len(u) for u in uniforms) < count:
+        dist.sample(batch, rng)
+        uniforms.append(rng.random((batch, 2)))
+    return np.concatenate(uniforms)[:count]
