@@ -227,7 +227,8 @@ def sample_bed(bed, dx: float, substrate_thickness: float, density: float, latti
 
     substrate_thickness: Lz [m] of the block under z = 0 (rounded to whole layers; 0 for none);
     density: [kg/m^3] of grains and substrate; lattice: 'sc' or 'hcp'; substrate_mesh: a watertight
-    trimesh.Trimesh [m] (top at z = 0) whose sites below z = 0 replace the block.
+    trimesh.Trimesh [m] (top at z = 0) whose sites below z = 0 replace the block (clipped to the box
+    of a periodic bed).
     """
     density = _check_density(density)
     try:
@@ -252,8 +253,11 @@ def sample_bed(bed, dx: float, substrate_thickness: float, density: float, latti
         keys, grains = keys[first], grains[first]
     layers = round(substrate_thickness / lat.az)
     if substrate_mesh is not None:
-        sub_pos = sample_mesh(substrate_mesh, dx, density, lattice).position
-        sub_pos = sub_pos[sub_pos[:, 2] < 0.0]
+        sub_keys = _mesh_sites(substrate_mesh, lat)
+        keep = sub_keys[:, 2] < 0
+        if bed.periodic:  # the part is clipped to the periodic box
+            keep &= (sub_keys[:, 0] >= 0) & (sub_keys[:, 0] < lat.nx) & (sub_keys[:, 1] >= 0) & (sub_keys[:, 1] < lat.ny)
+        sub_pos = _site_positions(lat, sub_keys[keep])
         thickness = float(-sub_pos[:, 2].min() + 0.5 * lat.az) if len(sub_pos) else 0.0
     else:
         sub_pos = _site_positions(lat, _block_sites(lat, bed.box, layers, bed.periodic))
@@ -334,6 +338,18 @@ def sample_mesh(mesh, dx: float, density: float, lattice: str = "sc", grain: int
     the sampled volume with the mesh's volume."""
     density = _check_density(density)
     lat = make_lattice(lattice, dx)
+    keys = _mesh_sites(mesh, lat)
+    position = _site_positions(lat, keys)
+    volume = np.full(len(keys), lat.cell_volume)
+    error = len(keys) * lat.cell_volume / float(mesh.volume) - 1.0
+    return ParticleSet(position=position, volume=volume, mass=density * volume,
+                       grain=np.full(len(keys), int(grain), dtype=np.int64), dx=float(dx),
+                       volume_error=float(error), density=density, lattice=lattice)
+
+
+def _mesh_sites(mesh, lat: Lattice) -> np.ndarray:
+    """Keys (T, 3) of the lattice sites inside a watertight mesh: vertical rays through the columns,
+    crossings paired in height order."""
     if not getattr(mesh, "is_watertight", False):
         raise ValueError("substrate mesh is not watertight (inside is undefined)")
     triangles = np.asarray(mesh.triangles, dtype=np.float64)
@@ -361,10 +377,4 @@ def sample_mesh(mesh, dx: float, density: float, lattice: str = "sc", grain: int
         seg, q = _ranges(q_lo, q_hi)
         c = col[seg]
         keys.append(np.stack([c % ni + i0, c // ni + j0, step * q + k_off], axis=1))
-    keys = np.concatenate(keys) if keys else np.zeros((0, 3), dtype=np.int64)
-    position = _site_positions(lat, keys)
-    volume = np.full(len(keys), lat.cell_volume)
-    error = len(keys) * lat.cell_volume / float(mesh.volume) - 1.0
-    return ParticleSet(position=position, volume=volume, mass=density * volume,
-                       grain=np.full(len(keys), int(grain), dtype=np.int64), dx=float(dx),
-                       volume_error=float(error), density=density, lattice=lattice)
+    return np.concatenate(keys) if keys else np.zeros((0, 3), dtype=np.int64)
