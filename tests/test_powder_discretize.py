@@ -123,6 +123,11 @@ def test_mesh_as_substrate(seed_bed):
     with_block = sample_bed(seed_bed, dx, 20e-6, 8020.0)
     assert np.sum(with_mesh.grain == -1) == np.sum(with_block.grain == -1)
     assert np.array_equal(with_mesh.position[with_mesh.grain >= 0], with_block.position[with_block.grain >= 0])
+    # a part larger than the periodic box is clipped to it, not wrapped onto itself
+    big = trimesh.creation.box(extents=(0.7e-3, 0.3e-3, 20e-6))
+    big.apply_translation((0.25e-3, 0.08e-3, -10e-6))
+    clipped = sample_bed(seed_bed, dx, 0.0, 8020.0, substrate_mesh=big)
+    assert np.sum(clipped.grain == -1) == np.sum(with_block.grain == -1)
 
 
 @pytest.mark.parametrize("kwargs, words", [
