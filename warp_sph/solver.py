@@ -1,43 +1,58 @@
 """The time step of the seed's method (SPEC.md section 3), one launcher per term.
 
-    neighbours → [melt: marker, pressure, forces, continuity] → heat rates → dt → integrate → clock
+With the flow on (a :class:`warp_sph.FlowOptions`), a step is the seed's operator splitting:
 
-Every launcher reads the step size from the device clock, so a step never synchronises with the
-host and a chunk of steps can be captured in a CUDA graph.
+    neighbours → marker → pressure → forces → continuity → dt → leapfrog (melt) → heat → phase → clock
+
+and without it the conduction-only model: neighbours and marker once, heat rates, dt, temperature
+update, clock. Every launcher reads the step size from the device clock, so a step never
+synchronises with the host or allocates, and a chunk of steps can be captured in a CUDA graph.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import warp as wp
 
 from .boundary import DirichletTemperature
+from .equations.continuity import continuity
+from .equations.dissipation import viscous_heating
 from .equations.heat import advance_temperature, conduction
-from .equations.marker import SURFACE_THRESHOLD, surface_marker
+from .equations.marker import SURFACE_THRESHOLD, surface_delta_normalisation, surface_marker
+from .equations.momentum import momentum
+from .equations.phase import hold_still, phase_from_temperature
+from .equations.state_equation import equation_of_state
+from .equations.surface import surface_force
+from .equations.wall import wall_pressure_velocity
+from .flow import FlowOptions, FlowParams
+from .integrator import leapfrog
 from .model import Model
 from .neighbors import NeighborList, default_max_neighbors
+from .smoothing import laplacian_lattice_moment
 from .state import State
+from .surface_tension import no_surface_tension
 from .timestep import TimeStepFactors, TimeStepParams, advance_clock, finish_step, stable_step
 
-__all__ = ["SolverOptions", "Solver"]
+__all__ = ["Solver", "SolverOptions"]
 
 
 @dataclasses.dataclass(frozen=True)
 class SolverOptions:
-    """Numerical choices of a run (the physics lives in the model and the sources).
+    """Numerical choices of a run (the physics lives in the model, the flow options and the sources).
 
     Attributes:
         fixed_dt: a fixed step [s]; 0 selects the adaptive step of SPEC.md section 3.
         max_dt: upper bound of the adaptive step [s].
         factors: safety factors of the four stability criteria.
-        max_neighbors: neighbour list width (None: twice the lattice count inside 2h).
+        max_neighbors: neighbour list width (None: twice the lattice count inside the search radius).
         chunk: steps between host synchronisations in :meth:`Solver.advance`.
     """
 
     fixed_dt: float = 0.0
     max_dt: float = 1.0
-    factors: TimeStepFactors = TimeStepFactors()
+    factors: TimeStepFactors = dataclasses.field(default_factory=TimeStepFactors)
     max_neighbors: int | None = None
     chunk: int = 200
 
@@ -52,6 +67,7 @@ class Solver:
         heat_sources: objects with ``add_heating(state, source_rate, loss_rate)`` adding a heating
             rate [W/kg] to ``source_rate`` (lasers) or a cooling rate to ``loss_rate`` (surface losses);
             the solver tallies both as energy in and out of every particle.
+        flow: the melt flow; None for the conduction-only model (particles never move).
     """
 
     def __init__(
@@ -60,16 +76,21 @@ class Solver:
         options: SolverOptions = SolverOptions(),
         dirichlet: DirichletTemperature | None = None,
         heat_sources=(),
+        flow: FlowOptions | None = None,
     ):
         self.model = model
         self.options = options
         self.dirichlet = dirichlet
         self.heat_sources = list(heat_sources)
+        self.flow = flow
         device = model.device
         n = model.particle_count
-        width = options.max_neighbors or default_max_neighbors(model.dim, model.h / model.dx)
+        h_over_dx = model.h / model.dx
+        skin = 0.0 if flow is None else flow.neighbor_skin
+        radius_over_h = 2.0 + skin
+        width = options.max_neighbors or default_max_neighbors(model.dim, h_over_dx, radius_over_h)
         self.neighbors = NeighborList(
-            n, model.support, model.bounds, period=model.period, max_neighbors=width, device=device
+            n, radius_over_h * model.h, model.bounds, period=model.period, max_neighbors=width, device=device
         )
         self.kernel = model.kernel_params()
         self.material = model.material.to_warp()
@@ -78,46 +99,136 @@ class Solver:
         self.loss_rate = wp.zeros(n, dtype=wp.float32, device=device)
         self.dt_candidate = wp.full(1, 1.0e30, dtype=wp.float32, device=device)
         self.stop_time = wp.zeros(1, dtype=wp.float64, device=device)
+        self.surface_tension = no_surface_tension()
+        if flow is not None:
+            self._init_flow(flow)
         self.dt_params = self._time_step_params()
         self._neighbors_current = False
+
+    def _init_flow(self, flow: FlowOptions) -> None:
+        m, n, device = self.model, self.model.particle_count, self.model.device
+        if flow.surface_tension is not None:
+            if m.dim < 2:
+                raise ValueError(f"flow.surface_tension: needs a 2D or 3D model, got dim = {m.dim}")
+            self.surface_tension = flow.surface_tension.to_warp()
+        p = FlowParams()
+        p.sound_speed2 = float(flow.sound_speed) ** 2
+        p.gravity = wp.vec3(*(flow.gravity if flow.gravity is not None else m.gravity))
+        h_over_dx = m.h / m.dx
+        p.viscous_scale = 1.0 / laplacian_lattice_moment(m.dim, h_over_dx) if flow.viscous_lattice_scale else 1.0
+        if flow.surface_delta is not None:
+            p.delta_scale = 1.0 / float(flow.surface_delta)
+        elif m.dim >= 2:
+            p.delta_scale = 1.0 / surface_delta_normalisation(m.dim, h_over_dx, SURFACE_THRESHOLD)
+        else:
+            p.delta_scale = 0.0
+        p.curvature = int(flow.curvature)
+        p.dim = float(m.dim)
+        p.skin = float(flow.neighbor_skin * m.h)
+        self.flow_params = p
+        self.acceleration = wp.zeros(n, dtype=wp.vec3, device=device)
+        self.density_rate = wp.zeros(n, dtype=wp.float32, device=device)
+        self.viscous_velocity = wp.zeros(n, dtype=wp.vec3, device=device)
+        self.position_carry = wp.zeros(n, dtype=wp.vec3, device=device)
+        self.density_carry = wp.zeros(n, dtype=wp.float32, device=device)
+        self.curvature = wp.zeros(n, dtype=wp.float32, device=device)
+        self.moved_too_far = wp.zeros(1, dtype=wp.int32, device=device)
 
     def _time_step_params(self) -> TimeStepParams:
         f = self.options.factors
         p = TimeStepParams()
         p.acoustic, p.viscous, p.capillary, p.thermal = f.acoustic, f.viscous, f.capillary, f.thermal
         p.h = self.model.h
-        p.sound_speed = 0.0
-        p.viscosity = 0.0
-        p.surface_tension = 0.0
-        p.flow = 0
+        p.sound_speed = 0.0 if self.flow is None else float(self.flow.sound_speed)
+        p.viscosity = 0.0 if self.flow is None else float(self.model.material.viscosity)
+        p.flow = 0 if self.flow is None else 1
         return p
 
     def _launch(self, kernel, inputs, dim=None):
         wp.launch(kernel, dim=dim or self.model.particle_count, inputs=inputs, device=self.model.device)
 
+    def _pairs(self):
+        return [self.neighbors.count, self.neighbors.index]
+
     # --- the terms of one step -------------------------------------------------------------------
 
     def find_neighbors(self, state: State) -> None:
-        """Neighbour lists and the free-surface marker; particles do not move in a conduction-only
-        model, so both are computed once."""
-        if not self._neighbors_current:
-            nl = self.neighbors
-            nl.build(state.position)
-            self._launch(
-                surface_marker,
-                [self.kernel, SURFACE_THRESHOLD, state.position, state.density, self.model.mass, nl.count,
-                 nl.index, state.color, state.color_gradient, state.surface],
-            )
+        """Neighbour lists: every step when particles move (radius 2h plus the skin), else once,
+        together with the marker."""
+        if self.flow is not None or not self._neighbors_current:
+            self.neighbors.build(state.position)
+            if self.flow is None:
+                self.surface_marker(state)
             self._neighbors_current = True
 
+    def surface_marker(self, state: State) -> None:
+        """C, ∇C and the surface flag R (``equations.marker``)."""
+        self._launch(
+            surface_marker,
+            [self.kernel, SURFACE_THRESHOLD, state.position, state.density, self.model.mass, *self._pairs(),
+             state.color, state.color_gradient, state.surface],
+        )
+
+    def pressure(self, state: State) -> None:
+        """Equation of state for the melt, then the walls' pressure and ghost velocity."""
+        m, fp = self.model, self.flow_params
+        self._launch(
+            equation_of_state,
+            [fp, self.material, m.flags, state.phase, state.density, state.temperature, state.pressure],
+        )
+        self._launch(
+            wall_pressure_velocity,
+            [self.kernel, fp, m.flags, state.phase, state.position, state.velocity, state.density,
+             *self._pairs(), state.pressure, self.viscous_velocity],
+        )
+
+    def forces(self, state: State) -> None:
+        """Accelerations: pressure gradient, Morris viscosity, gravity, then the surface force."""
+        m, fp = self.model, self.flow_params
+        self._launch(
+            momentum,
+            [self.kernel, fp, self.material, m.flags, state.phase, state.position, self.viscous_velocity,
+             state.density, state.pressure, m.mass, *self._pairs(), self.acceleration],
+        )
+        if self.flow.surface_tension is not None:
+            self._launch(
+                surface_force,
+                [self.kernel, fp, self.surface_tension, m.flags, state.phase, state.surface, state.position,
+                 state.density, m.mass, state.temperature, state.color, state.color_gradient, *self._pairs(),
+                 self.acceleration, self.curvature],
+            )
+
+    def continuity(self, state: State) -> None:
+        """dρ/dt of the melt."""
+        self._launch(
+            continuity,
+            [self.kernel, self.model.flags, state.phase, state.position, state.velocity, state.density,
+             self.model.mass, *self._pairs(), self.density_rate],
+        )
+
+    def leapfrog(self, state: State) -> None:
+        """Velocity, position and density of the melt by the step just chosen."""
+        self._launch(
+            leapfrog,
+            [self.model.flags, state.phase, self.acceleration, self.density_rate, state.dt,
+             0.5 * self.flow_params.skin, state.velocity, state.position, self.position_carry, state.density,
+             self.density_carry, self.moved_too_far],
+        )
+
     def heat_rates(self, state: State) -> None:
-        """q_i [W/kg]: conduction, then the sources' heating and losses."""
-        nl = self.neighbors
+        """q_i [W/kg]: conduction, viscous dissipation (with the flow), then the sources' heating and
+        losses."""
         self._launch(
             conduction,
             [self.kernel, self.material, state.position, state.temperature, state.density,
-             self.model.mass, nl.count, nl.index, self.heat_rate],
+             self.model.mass, *self._pairs(), self.heat_rate],
         )
+        if self.flow is not None and self.flow.viscous_dissipation and self.model.material.viscosity > 0.0:
+            self._launch(
+                viscous_heating,
+                [self.kernel, self.flow_params, self.material, self.model.flags, state.phase, state.position,
+                 self.viscous_velocity, state.density, self.model.mass, *self._pairs(), self.heat_rate],
+            )
         if self.heat_sources:
             self.source_rate.zero_()
             self.loss_rate.zero_()
@@ -129,8 +240,8 @@ class Solver:
         m = self.model
         self._launch(
             stable_step,
-            [self.dt_params, self.material, m.flags, state.phase, state.density, state.temperature,
-             self.dt_candidate],
+            [self.dt_params, self.material, self.surface_tension, m.flags, state.phase, state.density,
+             state.temperature, self.dt_candidate],
         )
         self._launch(
             finish_step,
@@ -148,31 +259,61 @@ class Solver:
              state.energy_in, state.energy_out],
         )
 
+    def update_phase(self, state: State) -> None:
+        """Particles that the heat step turned solid stop (the phase itself follows T in
+        ``integrate_heat``)."""
+        self._launch(hold_still, [self.model.flags, state.phase, state.velocity])
+
     def advance_clock(self, state: State) -> None:
         self._launch(advance_clock, [state.dt, self.stop_time, state.time, state.step], dim=1)
         if self.dirichlet is not None:
             self.dirichlet.apply(state)
 
     def step(self, state: State) -> None:
-        """One step of SPEC.md section 3 (conduction-only model)."""
+        """One step of SPEC.md section 3."""
+        if self.flow is None:
+            self.find_neighbors(state)
+            self.heat_rates(state)
+            self.choose_dt(state)
+            self.integrate_heat(state)
+            self.advance_clock(state)
+            return
         self.find_neighbors(state)
-        self.heat_rates(state)
+        self.surface_marker(state)
+        self.pressure(state)
+        self.forces(state)
+        self.continuity(state)
         self.choose_dt(state)
+        self.leapfrog(state)
+        self.heat_rates(state)
         self.integrate_heat(state)
+        self.update_phase(state)
         self.advance_clock(state)
 
     # --- driving ---------------------------------------------------------------------------------
 
     def prepare(self, state: State) -> None:
-        """Bring a fresh or restored state in line with the model (prescribed temperatures)."""
+        """Bring a fresh or restored state in line with the model: prescribed temperatures, and with
+        the flow the phase from the temperature and zero velocity where particles do not move."""
         if self.dirichlet is not None:
             self.dirichlet.apply(state)
+        if self.flow is not None:
+            self._launch(phase_from_temperature, [self.material, state.temperature, state.phase])
+            self.update_phase(state)
+
+    def health(self) -> dict[str, int]:
+        """Device flags, read at output time (syncs): the largest neighbour count beyond the list's
+        width (0 if none), and 1 if some step moved a particle by more than half the skin."""
+        moved = int(self.moved_too_far.numpy()[0]) if self.flow is not None else 0
+        return {"neighbor_overflow": self.neighbors.overflowed(), "moved_beyond_skin": moved}
 
     def advance(self, state: State, stop_time: float, progress=None) -> None:
         """Step until the state's time reaches ``stop_time`` [s].
 
-        Steps run in chunks of ``options.chunk`` between host reads of the clock; ``progress``,
-        if given, is called as ``progress(time, step)`` after each chunk.
+        Steps run in chunks of at most ``options.chunk`` between host reads of the clock; a chunk
+        is cut to about the steps the last dt leaves to ``stop_time`` (steps past it have dt = 0 and
+        change nothing, but cost as much as any). ``progress``, if given, is called as
+        ``progress(time, step)`` after each chunk.
         """
         self.stop_time.fill_(float(stop_time))
         self.prepare(state)
@@ -182,6 +323,9 @@ class Solver:
                 progress(time, step)
             if time >= stop_time:
                 return
-            for _ in range(self.options.chunk):
+            steps = self.options.chunk
+            last_dt = float(state.dt.numpy()[0])
+            if last_dt > 0.0:
+                steps = min(steps, max(1, math.ceil(1.05 * (stop_time - time) / last_dt) + 1))
+            for _ in range(steps):
                 self.step(state)
-

@@ -3,8 +3,9 @@
     τ = min_i ( C_a h/c_z,  C_v ρ_i h²/μ,  C_s (ρ_i h³/(2π σ))^(1/2),  C_t ρ_i Cp_i h²/χ_i )
 
 with the seed's factors C_a = 0.4, C_v = 0.125, C_s = 0.25, C_t = 0.125. The capillary limit is the
-square root of Brackbill et al. (1992) (the seed prints it squared). The flow limits apply to
-particles that can move (not fixed, not solid); the thermal limit to all but prescribed ones.
+square root of Brackbill et al. (1992) (the seed prints it squared), with σ_i = |σ(T_i)| of the
+melt's surface tension model. The flow limits apply to particles that move (``equations.phase``:
+not fixed, not solid) and only when the flow is on; the thermal limit to all but prescribed ones.
 """
 
 from __future__ import annotations
@@ -13,10 +14,12 @@ import dataclasses
 
 import warp as wp
 
+from .equations.phase import moves
 from .materials import MaterialParams, conductivity, heat_capacity
-from .model import FLAG_DIRICHLET, FLAG_FIXED
+from .model import FLAG_DIRICHLET
+from .surface_tension import SurfaceTensionParams, surface_tension
 
-__all__ = ["TimeStepFactors", "TimeStepParams", "stable_step", "finish_step", "advance_clock"]
+__all__ = ["TimeStepFactors", "TimeStepParams", "advance_clock", "finish_step", "stable_step"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,7 +34,7 @@ class TimeStepFactors:
 
 @wp.struct
 class TimeStepParams:
-    """Device constants: factors, h [m], c_z [m/s], μ [Pa s], σ_max [N/m], and the flow switch."""
+    """Device constants: factors, h [m], c_z [m/s], μ [Pa s], and the flow switch (0 off)."""
 
     acoustic: float
     viscous: float
@@ -40,7 +43,6 @@ class TimeStepParams:
     h: float
     sound_speed: float
     viscosity: float
-    surface_tension: float
     flow: int
 
 
@@ -48,6 +50,7 @@ class TimeStepParams:
 def stable_step(
     p: TimeStepParams,
     mat: MaterialParams,
+    st: SurfaceTensionParams,
     flags: wp.array(dtype=wp.int32),
     phase: wp.array(dtype=wp.int8),
     density: wp.array(dtype=wp.float32),
@@ -59,17 +62,18 @@ def stable_step(
     f = flags[i]
     h = p.h
     rho = density[i]
-    tau = float(1.0e30)
+    tau = wp.float32(1.0e30)
     if (f & FLAG_DIRICHLET) == 0:
         t = temperature[i]
         tau = wp.min(tau, p.thermal * rho * heat_capacity(mat, t) * h * h / conductivity(mat, t))
-    if p.flow != 0 and (f & FLAG_FIXED) == 0 and int(phase[i]) > 0:
+    if p.flow != 0 and moves(f, phase[i]):
         if p.sound_speed > 0.0:
             tau = wp.min(tau, p.acoustic * h / p.sound_speed)
         if p.viscosity > 0.0:
             tau = wp.min(tau, p.viscous * rho * h * h / p.viscosity)
-        if p.surface_tension > 0.0:
-            tau = wp.min(tau, p.capillary * wp.sqrt(rho * h * h * h / (6.283185307 * p.surface_tension)))
+        sigma = wp.abs(surface_tension(st, temperature[i]))
+        if sigma > 0.0:
+            tau = wp.min(tau, p.capillary * wp.sqrt(rho * h * h * h / (6.283185307 * sigma)))
     wp.atomic_min(candidate, 0, tau)
 
 

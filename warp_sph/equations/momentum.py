@@ -1,0 +1,83 @@
+"""The momentum equation of the melt without the surface force (SPEC.md sections 1 and 2).
+
+    (du/dt)_i = - Σ_j m_j (p_i + p_j)/(ρ_i ρ_j) ∇_i W_ij                                  pressure
+                + Σ_j m_j (μ_i + μ_j)/(ρ_i ρ_j) (u_i - u_j) (r_ij · ∇_i W_ij)/(r_ij² + η²) / M   viscosity
+                + g                                                                     gravity
+
+[m/s²]. The pressure term is the symmetric form of Monaghan (1992), Annu. Rev. Astron. Astrophys.
+30, 543; with no particles outside a free surface it takes the outside pressure as zero. The
+viscous term is Morris, Fox and Zhu (1997), J. Comput. Phys. 136, 214, eq. (8), with η = 0.1 h; for
+equal densities and one μ it is the seed's (μ_i/ρ_i) Σ_j m_j 4/(ρ_i + ρ_j) (...) and unlike it the
+pair forces m_i a_ij are antisymmetric, so momentum is conserved to round-off. M is the lattice
+moment of the Brookshaw operator (``smoothing.laplacian_lattice_moment``; 0.995 in 2D at h = 1.5 d0)
+when ``FlowParams.viscous_scale`` = 1/M, else 1. Walls (``equations.wall``) enter with their pressure
+and ghost velocity; non-moving particles get zero acceleration.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from ..flow import FlowParams
+from ..materials import MaterialParams
+from ..model import KernelParams
+from ..neighbors import minimum_image
+from ..smoothing import cubic_grad
+from .phase import moves
+
+__all__ = ["momentum", "morris_pair", "pressure_pair"]
+
+
+@wp.func
+def pressure_pair(mj: float, pi: float, pj: float, rho_i: float, rho_j: float, grad: wp.vec3):
+    """-m_j (p_i + p_j)/(ρ_i ρ_j) ∇_i W_ij [m/s²]."""
+    return -mj * (pi + pj) / (rho_i * rho_j) * grad
+
+
+@wp.func
+def morris_pair(
+    mj: float, mu_sum: float, rho_i: float, rho_j: float, uij: wp.vec3, d: wp.vec3, r: float, grad: wp.vec3,
+    eta2: float,
+):
+    """m_j (μ_i + μ_j)/(ρ_i ρ_j) u_ij (r_ij · ∇_i W_ij)/(r² + η²) [m/s²]."""
+    return mj * mu_sum / (rho_i * rho_j) * wp.dot(d, grad) / (r * r + eta2) * uij
+
+
+@wp.kernel
+def momentum(
+    kp: KernelParams,
+    fp: FlowParams,
+    mat: MaterialParams,
+    flags: wp.array(dtype=wp.int32),
+    phase: wp.array(dtype=wp.int8),
+    x: wp.array(dtype=wp.vec3),
+    viscous_velocity: wp.array(dtype=wp.vec3),
+    density: wp.array(dtype=wp.float32),
+    pressure: wp.array(dtype=wp.float32),
+    mass: wp.array(dtype=wp.float32),
+    nbr_count: wp.array(dtype=wp.int32),
+    nbr_index: wp.array2d(dtype=wp.int32),
+    acceleration: wp.array(dtype=wp.vec3),
+):
+    """Write the acceleration [m/s²] from pressure, viscosity and gravity (overwrites)."""
+    i = wp.tid()
+    if not moves(flags[i], phase[i]):
+        acceleration[i] = wp.vec3(0.0, 0.0, 0.0)
+        return
+    xi = x[i]
+    ui = viscous_velocity[i]
+    rho_i = density[i]
+    pi = pressure[i]
+    mu_sum = 2.0 * mat.viscosity
+    a_p = wp.vec3(0.0, 0.0, 0.0)
+    a_v = wp.vec3(0.0, 0.0, 0.0)
+    for k in range(nbr_count[i]):
+        j = nbr_index[k, i]
+        d = minimum_image(xi - x[j], kp.period)
+        r = wp.length(d)
+        if r < kp.support:
+            grad = cubic_grad(d, r, kp.inv_h, kp.norm)
+            rho_j = density[j]
+            a_p += pressure_pair(mass[j], pi, pressure[j], rho_i, rho_j, grad)
+            a_v += morris_pair(mass[j], mu_sum, rho_i, rho_j, ui - viscous_velocity[j], d, r, grad, kp.eta2)
+    acceleration[i] = a_p + fp.viscous_scale * a_v + fp.gravity

@@ -1,0 +1,106 @@
+"""The surface force of the melt: continuum surface force with Marangoni (SPEC.md sections 1 and 2).
+
+For a moving surface particle i (R_i = 1: marker C_i <= 0.95, ``equations.marker``):
+
+    n_i = ∇C_i/|∇C_i|                                       unit normal, pointing into the melt
+    κ_i = -(1/N_i) Σ_j (m_j/ρ_j) R_j (n_j - n_i) · ∇_i W_ij   curvature [1/m], > 0 on a convex drop
+    ∇T_i = (1/C_i) Σ_j (m_j/ρ_j) (T_j - T_i) ∇_i W_ij          [K/m]
+    F_i = [σ_i κ_i n_i + (dσ/dT)_i (∇T_i - n_i (n_i · ∇T_i))] δ_i     [N/m³]
+    δ_i = |∇C_i| / s                                        surface delta [1/m]
+
+with N_i = Σ_j (m_j/ρ_j) min(R_i, R_j) W_ij (self term included) the seed's normalisation
+(``CurvatureNormalisation.SEED``); ``MOMENT`` divides both sums by the tangential moment of their
+neighbour sets instead (``flow.CurvatureNormalisation``). Only surface neighbours enter κ: inside
+the melt ∇C vanishes and n is noise. Brackbill, Kothe and Zemach (1992), J. Comput. Phys. 100, 335,
+for the CSF idea; the seed's refs. 10 and 11 for the marker.
+
+The delta's normalisation s: with a free surface (no particles outside) Σ |∇C| dn across the
+surface is about 0.5, not 1 as for a two-phase colour function, and only the outer row of particles
+is flagged (SPEC.md). ``equations.marker.surface_delta_normalisation`` gives s = Σ_flagged |∇C_k| d0
+over the rows of a flat lattice half-space (0.410 in 2D, 0.418 in 3D at h = 1.5 d0), the same
+normalisation as the surface heat losses', so that the force per unit area integrated across a flat
+surface is exactly σκ and the Laplace pressure is not 2.4 times too small.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from ..flow import FlowParams
+from ..model import KernelParams
+from ..neighbors import minimum_image
+from ..smoothing import cubic_grad, cubic_w
+from ..surface_tension import SurfaceTensionParams, surface_tension, surface_tension_slope
+from .phase import moves
+
+__all__ = ["surface_force"]
+
+
+@wp.kernel
+def surface_force(
+    kp: KernelParams,
+    fp: FlowParams,
+    st: SurfaceTensionParams,
+    flags: wp.array(dtype=wp.int32),
+    phase: wp.array(dtype=wp.int8),
+    surface: wp.array(dtype=wp.int8),
+    x: wp.array(dtype=wp.vec3),
+    density: wp.array(dtype=wp.float32),
+    mass: wp.array(dtype=wp.float32),
+    temperature: wp.array(dtype=wp.float32),
+    color: wp.array(dtype=wp.float32),
+    color_gradient: wp.array(dtype=wp.vec3),
+    nbr_count: wp.array(dtype=wp.int32),
+    nbr_index: wp.array2d(dtype=wp.int32),
+    acceleration: wp.array(dtype=wp.vec3),
+    curvature: wp.array(dtype=wp.float32),
+):
+    """Add F_i/ρ_i [m/s²] to ``acceleration`` of moving surface particles; write κ_i [1/m] (0 off
+    the surface) to ``curvature``."""
+    i = wp.tid()
+    curvature[i] = 0.0
+    if not moves(flags[i], phase[i]) or surface[i] == wp.int8(0):
+        return
+    gi = color_gradient[i]
+    gl = wp.length(gi)
+    if gl <= 0.0:
+        return
+    ni = gi / gl
+    xi = x[i]
+    ti = temperature[i]
+    normaliser = mass[i] / density[i] * cubic_w(0.0, kp.inv_h, kp.norm)
+    div = wp.float32(0.0)
+    grad_t = wp.vec3(0.0, 0.0, 0.0)
+    m_surf = wp.mat33(0.0)
+    m_all = wp.mat33(0.0)
+    for k in range(nbr_count[i]):
+        j = nbr_index[k, i]
+        d = minimum_image(xi - x[j], kp.period)
+        r = wp.length(d)
+        if r < kp.support:
+            vj = mass[j] / density[j]
+            grad = cubic_grad(d, r, kp.inv_h, kp.norm)
+            moment = -vj * wp.outer(d, grad)
+            grad_t += vj * (temperature[j] - ti) * grad
+            m_all += moment
+            if surface[j] != wp.int8(0):
+                gj = color_gradient[j]
+                lj = wp.length(gj)
+                if lj > 0.0:
+                    div += vj * wp.dot(gj / lj - ni, grad)
+                normaliser += vj * cubic_w(r, kp.inv_h, kp.norm)
+                m_surf += moment
+    if fp.curvature == 1:
+        tangential_surf = (wp.trace(m_surf) - wp.dot(ni, m_surf * ni)) / (fp.dim - 1.0)
+        tangential_all = (wp.trace(m_all) - wp.dot(ni, m_all * ni)) / (fp.dim - 1.0)
+        kappa = -div / wp.max(tangential_surf, 1.0e-6)
+        grad_t = grad_t / wp.max(tangential_all, 1.0e-6)
+    else:
+        kappa = -div / normaliser
+        grad_t = grad_t / color[i]
+    sigma = surface_tension(st, ti)
+    slope = surface_tension_slope(st, ti)
+    tangential_grad = grad_t - ni * wp.dot(ni, grad_t)
+    force = (sigma * kappa * ni + slope * tangential_grad) * (gl * fp.delta_scale)
+    acceleration[i] = acceleration[i] + force / density[i]
+    curvature[i] = kappa

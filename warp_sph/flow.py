@@ -1,0 +1,143 @@
+"""Configuration of the melt flow (SPEC.md sections 1-3): the physics of the weakly compressible melt
+and the numerical choices of its SPH discretisation, apart from the thermal model.
+
+A :class:`FlowOptions` passed to :class:`warp_sph.Solver` switches the flow on; without it the solver
+is the conduction-only model. Which particles move (SPEC.md section 3): melt and mushy particles that
+are not ``FLAG_FIXED``; solid particles stay where they are and act on the melt as a no-slip wall
+(``warp_sph.equations.phase``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+
+import warp as wp
+
+from .surface_tension import ConstantSurfaceTension, LinearSurfaceTension, SahooSurfaceTension
+
+__all__ = ["CurvatureNormalisation", "FlowOptions", "FlowParams", "SurfaceTensionModel", "surface_tension_from"]
+
+SurfaceTensionModel = ConstantSurfaceTension | LinearSurfaceTension | SahooSurfaceTension
+
+
+class CurvatureNormalisation(enum.IntEnum):
+    """How the surface sums of the curvature κ and the temperature gradient ∇T are normalised.
+
+    * ``SEED``: as printed in the seed (SPEC.md section 2): κ by 1/N_i with
+      N_i = Σ_j (m_j/ρ_j) min(R_i, R_j) W_ij, ∇T by 1/C_i.
+    * ``MOMENT``: by the tangential second moment of the same neighbour set,
+      tr(P M)/(d - 1) with M = -Σ_j V_j r_ij ⊗ r_ij W'_ij/r_ij and P = I - n n, which makes both
+      exact for a curved surface and a linear temperature on a truncated kernel.
+    """
+
+    SEED = 0
+    MOMENT = 1
+
+
+@wp.struct
+class FlowParams:
+    """Device constants of the flow: c_z² [m²/s²], gravity [m/s²], the viscous operator's lattice
+    normalisation (dimensionless), the surface delta's normalisation 1/s [dimensionless], the
+    curvature normalisation (``CurvatureNormalisation``), the spatial dimension and the neighbour
+    skin [m]."""
+
+    sound_speed2: float
+    gravity: wp.vec3
+    viscous_scale: float
+    delta_scale: float
+    curvature: int
+    dim: float
+    skin: float
+
+
+@dataclasses.dataclass(frozen=True)
+class FlowOptions:
+    """The melt flow of a run.
+
+    Attributes:
+        sound_speed: c_z of the equation of state p = c_z² (ρ - ρ0(T)) [m/s].
+        gravity: acceleration of gravity [m/s²], 3 components; None takes ``Model.gravity``.
+        surface_tension: σ(T) model, or None for no surface force.
+        curvature: normalisation of the curvature and surface temperature gradient sums.
+        surface_delta: the normalisation s of the surface delta δ = |∇C|/s (dimensionless); None
+            computes it on the initial lattice (``equations.marker.surface_delta_normalisation``), where
+            Σ δ dn across a flat free surface is then exactly 1.
+        viscous_lattice_scale: divide the Morris viscosity (and its dissipation) by the lattice moment
+            of the Brookshaw operator, as the conduction does (exact for quadratic velocity fields on
+            the initial lattice).
+        viscous_dissipation: add the viscous heating Φ >= 0 to the heat equation.
+        neighbor_skin: extra search radius beyond 2h, as a fraction of h: the list is rebuilt every
+            step at the start, and the heat step after the drift still finds every pair within 2h
+            while no pair closes by more than the skin in one step.
+    """
+
+    sound_speed: float
+    gravity: tuple[float, float, float] | None = None
+    surface_tension: SurfaceTensionModel | None = None
+    curvature: CurvatureNormalisation = CurvatureNormalisation.SEED
+    surface_delta: float | None = None
+    viscous_lattice_scale: bool = True
+    viscous_dissipation: bool = True
+    neighbor_skin: float = 0.1
+
+    def __post_init__(self):
+        if not (math.isfinite(self.sound_speed) and self.sound_speed > 0.0):
+            raise ValueError(f"flow.sound_speed: must be a positive number of m/s, got {self.sound_speed}")
+        if self.gravity is not None and (len(self.gravity) != 3 or not all(map(math.isfinite, self.gravity))):
+            raise ValueError(f"flow.gravity: expected 3 finite components in m/s^2, got {self.gravity}")
+        if self.surface_delta is not None and not self.surface_delta > 0.0:
+            raise ValueError(f"flow.surface_delta: must be positive, got {self.surface_delta}")
+        if not (0.0 <= self.neighbor_skin <= 1.0):
+            raise ValueError(f"flow.neighbor_skin: must be in [0, 1] (a fraction of h), got {self.neighbor_skin}")
+
+    @classmethod
+    def from_table(cls, table: dict, reference_temperature: float) -> FlowOptions:
+        """Options from a scenario's ``[flow]`` TOML table.
+
+        Keys: ``sound_speed`` [m/s], ``gravity`` [m/s², 3 numbers], ``surface_tension`` (``"none"``,
+        ``"constant"``, ``"linear"`` or ``"sahoo"``), ``sigma`` [N/m], ``dsigma_dT`` [N/(m K)] (the
+        linear slope; for Sahoo the -A of its linear part), ``sigma_reference_temperature`` [K],
+        ``curvature`` (``"seed"`` or ``"moment"``), ``viscous_dissipation`` (bool). Keys not given
+        take the defaults of this class; ``reference_temperature`` [K] is the default T0 of σ(T).
+        """
+        known = {"sound_speed", "gravity", "surface_tension", "sigma", "dsigma_dT",
+                 "sigma_reference_temperature", "curvature", "viscous_dissipation", "neighbor_skin"}
+        unknown = sorted(set(table) - known)
+        if unknown:
+            raise ValueError(f"flow.{unknown[0]}: unknown key")
+        if "sound_speed" not in table:
+            raise ValueError("flow.sound_speed: missing")
+        curvature = str(table.get("curvature", "seed")).upper()
+        if curvature not in CurvatureNormalisation.__members__:
+            raise ValueError(f"flow.curvature: {table['curvature']!r} is not one of 'seed', 'moment'")
+        gravity = table.get("gravity")
+        return cls(
+            sound_speed=float(table["sound_speed"]),
+            gravity=None if gravity is None else tuple(float(g) for g in gravity),
+            surface_tension=surface_tension_from(table, reference_temperature),
+            curvature=CurvatureNormalisation[curvature],
+            viscous_dissipation=bool(table.get("viscous_dissipation", True)),
+            neighbor_skin=float(table.get("neighbor_skin", 0.1)),
+        )
+
+
+def surface_tension_from(table: dict, reference_temperature: float) -> SurfaceTensionModel | None:
+    """The σ(T) model named by ``table["surface_tension"]`` (see :meth:`FlowOptions.from_table`)."""
+    kind = table.get("surface_tension", "none")
+    t0 = float(table.get("sigma_reference_temperature", reference_temperature))
+    if kind == "none":
+        return None
+    if kind == "constant":
+        return ConstantSurfaceTension(float(table.get("sigma", 0.0)))
+    if kind == "linear":
+        return LinearSurfaceTension(float(table.get("sigma", 0.0)), float(table.get("dsigma_dT", 0.0)), t0)
+    if kind == "sahoo":
+        base = SahooSurfaceTension()
+        return dataclasses.replace(
+            base, sigma0=float(table.get("sigma", base.sigma0)),
+            temperature_coefficient=-float(table.get("dsigma_dT", -base.temperature_coefficient)),
+            reference_temperature=t0,
+        )
+    raise ValueError(f"flow.surface_tension: {kind!r} is not one of 'none', 'constant', 'linear', 'sahoo'")
