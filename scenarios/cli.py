@@ -54,10 +54,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     from powder.cli import add_parser as add_powder_parser
 
+    from .bench import add_parser as add_bench_parser
     from .compare import add_parser as add_compare_parser
 
     add_powder_parser(sub)
     add_compare_parser(sub)
+    add_bench_parser(sub)
     return parser
 
 

@@ -78,8 +78,7 @@ class SpotMeltScenario(Scenario):
             LaserSource(laser, dx, model.bounds, device),
             SurfaceLosses(lo["convection"], lo["emissivity"], lo["ambient"], 3, num["h_over_dx"], lo["melt_only"]),
         ]
-        flow = flow_options(config)
-        solver = Solver(model, solver_options(num), heat_sources=sources, **({"flow": flow} if flow else {}))
+        solver = Solver(model, solver_options(num), heat_sources=sources, flow=flow_options(config))
         times = sorted({t for t in num["output_times"] if t < num["end_time"]} | {num["end_time"]})
         threshold = material.liquidus if config["measure"]["melt_threshold"] == "liquidus" else material.solidus
         return Simulation(model, state, solver, times,
