@@ -1,9 +1,12 @@
 """Scenario configuration: TOML files, presets, ``--set`` overrides, and validation in one place.
 
 A scenario's TOML file is its own schema: every key it holds is a valid key, typed by its default
-value; a preset or ``--set`` may change values but never add keys. Range rules (``RULES``) add the
-physical limits, with units, keyed by dotted name. Every error is a :class:`ConfigError`, whose
-message is one line naming the key.
+value; a preset or ``--set`` may change values but never add keys. ``common.toml`` beside this
+module holds the keys every scenario shares (checkpoint cadence, the instability guard), merged
+under each scenario's schema, so that a scenario's own file may override them. Range rules
+(``RULES``) add the physical limits, with units, keyed by dotted name, and ``ORDERED`` the pairs of
+keys whose values must not cross. Every error is a :class:`ConfigError`, whose message is one line
+naming the key (and the unit).
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import difflib
+import functools
 import math
 import tomllib
 from pathlib import Path
@@ -18,7 +22,19 @@ from typing import Any
 
 import tomli_w
 
-__all__ = ["ConfigError", "Rule", "RULES", "load_toml", "parse_assignment", "resolve", "dumps", "get"]
+__all__ = ["COMMON_DEFAULTS", "ORDERED", "RESUMABLE", "RULES", "ConfigError", "Rule", "dumps", "get",
+           "load_toml", "parse_assignment", "resolve", "schema_of"]
+
+#: keys shared by every scenario, merged under each scenario's TOML
+COMMON_DEFAULTS = Path(__file__).with_name("common.toml")
+
+#: keys that ``--set`` may change on ``--resume`` (a trailing dot: every key of that table); they
+#: change how the run is integrated and checked, never the particles or the output times
+RESUMABLE = (
+    "numerics.dt", "numerics.max_dt", "numerics.cfl_acoustic", "numerics.cfl_viscous",
+    "numerics.cfl_capillary", "numerics.cfl_thermal", "numerics.chunk", "numerics.max_neighbors",
+    "numerics.checkpoint_every_s", "numerics.checkpoint_every_steps", "guard.",
+)
 
 
 class ConfigError(ValueError):
@@ -27,7 +43,8 @@ class ConfigError(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class Rule:
-    """Limits of a numeric key: ``gt``/``ge``/``lt``/``le`` bounds, the unit shown in messages."""
+    """Limits of a key: ``gt``/``ge``/``lt``/``le`` bounds of a number (of each element of an array),
+    ``choices`` of a closed set, the ``length`` of an array, and the unit shown in messages."""
 
     gt: float | None = None
     ge: float | None = None
@@ -35,25 +52,37 @@ class Rule:
     le: float | None = None
     unit: str = ""
     choices: tuple = ()
+    length: int | None = None
 
     def check(self, key: str, value: Any) -> None:
-        values = value if isinstance(value, list) else [value]
         unit = f" {self.unit}" if self.unit else ""
-        for v in values:
+        if isinstance(value, list):
+            if self.length is not None and len(value) != self.length:
+                raise ConfigError(f"{key}: expected {self.length} values{_in(self.unit)}, got {len(value)}")
+            items = [(f"{key}[{i}]", v) for i, v in enumerate(value)]
+        else:
+            items = [(key, value)]
+        for name, v in items:
             if self.choices:
                 if v not in self.choices:
-                    raise ConfigError(f"{key}: {v!r} is not one of {', '.join(map(repr, self.choices))}")
+                    raise ConfigError(f"{name}: {v!r} is not one of {', '.join(map(repr, self.choices))}")
                 continue
-            if isinstance(v, str):
+            if isinstance(v, (str, bool)):
                 continue
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ConfigError(f"{name}: must be a finite number{_in(self.unit)}, got {v}")
             if self.gt is not None and not v > self.gt:
-                raise ConfigError(f"{key}: must be > {self.gt:g}{unit}, got {v!r}")
+                raise ConfigError(f"{name}: must be > {self.gt:g}{unit}, got {v!r}")
             if self.ge is not None and not v >= self.ge:
-                raise ConfigError(f"{key}: must be >= {self.ge:g}{unit}, got {v!r}")
+                raise ConfigError(f"{name}: must be >= {self.ge:g}{unit}, got {v!r}")
             if self.lt is not None and not v < self.lt:
-                raise ConfigError(f"{key}: must be < {self.lt:g}{unit}, got {v!r}")
+                raise ConfigError(f"{name}: must be < {self.lt:g}{unit}, got {v!r}")
             if self.le is not None and not v <= self.le:
-                raise ConfigError(f"{key}: must be <= {self.le:g}{unit}, got {v!r}")
+                raise ConfigError(f"{name}: must be <= {self.le:g}{unit}, got {v!r}")
+
+
+def _in(unit: str) -> str:
+    return f" [{unit}]" if unit else ""
 
 
 _POS = {"gt": 0.0}
@@ -62,12 +91,12 @@ _NONNEG = {"ge": 0.0}
 RULES: dict[str, Rule] = {
     # numerics
     "numerics.dim": Rule(choices=(1, 2, 3)),
-    "numerics.dx": Rule(**_POS, lt=1.0, unit="m"),
+    "numerics.dx": Rule(ge=1.0e-9, lt=1.0, unit="m"),
     "numerics.h_over_dx": Rule(ge=1.0, le=3.0),
     "numerics.dt": Rule(**_NONNEG, lt=10.0, unit="s"),
-    "numerics.max_dt": Rule(**_POS, unit="s"),
+    "numerics.max_dt": Rule(**_POS, le=10.0, unit="s"),
     "numerics.end_time": Rule(**_POS, le=1.0e6, unit="s"),
-    "numerics.output_times": Rule(**_POS, unit="s"),
+    "numerics.output_times": Rule(**_POS, le=1.0e6, unit="s"),
     "numerics.cfl_acoustic": Rule(**_POS, le=1.0),
     "numerics.cfl_viscous": Rule(**_POS, le=1.0),
     "numerics.cfl_capillary": Rule(**_POS, le=1.0),
@@ -75,43 +104,93 @@ RULES: dict[str, Rule] = {
     "numerics.max_neighbors": Rule(ge=0, le=4096),
     "numerics.chunk": Rule(ge=1, le=100000),
     "numerics.rows": Rule(ge=1, le=100000),
-    "numerics.checkpoint_every_s": Rule(**_POS, unit="s of wall time"),
+    "numerics.checkpoint_every_s": Rule(**_POS, le=1.0e7, unit="s of wall time"),
     # materials
-    "material.rest_density": Rule(**_POS, unit="kg/m^3"),
-    "material.cp_solid": Rule(**_POS, unit="J/(kg K)"),
-    "material.cp_liquid": Rule(**_POS, unit="J/(kg K)"),
-    "material.latent_heat": Rule(**_NONNEG, unit="J/kg"),
-    "material.solidus": Rule(**_POS, unit="K"),
-    "material.liquidus": Rule(**_POS, unit="K"),
-    "material.chi_solid": Rule(**_POS, unit="W/(m K)"),
-    "material.chi_liquid": Rule(**_POS, unit="W/(m K)"),
-    "material.expansion": Rule(**_NONNEG, unit="1/K"),
-    "material.viscosity": Rule(**_NONNEG, unit="Pa s"),
+    "material.rest_density": Rule(**_POS, le=1.0e5, unit="kg/m^3"),
+    "material.cp_solid": Rule(**_POS, le=1.0e7, unit="J/(kg K)"),
+    "material.cp_liquid": Rule(**_POS, le=1.0e7, unit="J/(kg K)"),
+    "material.latent_heat": Rule(**_NONNEG, le=1.0e9, unit="J/kg"),
+    "material.solidus": Rule(**_POS, le=1.0e5, unit="K"),
+    "material.liquidus": Rule(**_POS, le=1.0e5, unit="K"),
+    "material.chi_solid": Rule(**_POS, le=1.0e5, unit="W/(m K)"),
+    "material.chi_liquid": Rule(**_POS, le=1.0e5, unit="W/(m K)"),
+    "material.expansion": Rule(**_NONNEG, le=0.1, unit="1/K"),
+    "material.viscosity": Rule(**_NONNEG, le=1.0e6, unit="Pa s"),
     "material.latent_profile": Rule(choices=("uniform", "parabolic")),
     "material.conductivity_profile": Rule(choices=("mean", "linear")),
     # lasers, losses, blocks and measurements (spot-melt, track-scan)
     "laser.power": Rule(**_NONNEG, le=1.0e6, unit="W"),
     "laser.spot_radius": Rule(**_POS, lt=1.0, unit="m"),
     "laser.reflectivity": Rule(ge=0.0, lt=1.0),
-    "laser.absorption": Rule(**_POS, unit="1/m"),
+    "laser.absorption": Rule(**_POS, le=1.0e10, unit="1/m"),
     "laser.profile": Rule(choices=("seed", "gaussian")),
-    "laser.distribution": Rule(**_POS),
+    "laser.distribution": Rule(**_POS, le=100.0),
     "laser.entry": Rule(choices=("fixed", "surface")),
     "laser.speed": Rule(**_POS, le=100.0, unit="m/s"),
-    "laser.on": Rule(**_NONNEG, unit="s"),
-    "laser.off": Rule(**_POS, unit="s"),
-    "losses.convection": Rule(**_NONNEG, unit="W/(m^2 K)"),
+    "laser.on": Rule(**_NONNEG, le=1.0e6, unit="s"),
+    "laser.off": Rule(**_POS, le=1.0e6, unit="s"),
+    "losses.convection": Rule(**_NONNEG, le=1.0e7, unit="W/(m^2 K)"),
     "losses.emissivity": Rule(ge=0.0, le=1.0),
-    "losses.ambient": Rule(**_POS, unit="K"),
+    "losses.ambient": Rule(**_POS, le=1.0e5, unit="K"),
     "block.length_x": Rule(**_POS, lt=1.0, unit="m"),
     "block.length_y": Rule(**_POS, lt=1.0, unit="m"),
     "block.depth": Rule(**_POS, lt=1.0, unit="m"),
-    "block.initial_temperature": Rule(**_POS, unit="K"),
+    "block.initial_temperature": Rule(**_POS, le=1.0e5, unit="K"),
     "measure.melt_threshold": Rule(choices=("liquidus", "solidus")),
     # the Stefan case
-    "stefan.length": Rule(**_POS, unit="m"),
-    "stefan.boundary_table_dt": Rule(**_POS, unit="s"),
+    "stefan.length": Rule(**_POS, le=1.0e4, unit="m"),
+    "stefan.boundary_table_dt": Rule(**_POS, le=1.0e3, unit="s"),
+    # the melt flow (warp_sph.flow.FlowOptions.from_table)
+    "flow.sound_speed": Rule(**_POS, le=1.0e5, unit="m/s"),
+    "flow.surface_tension": Rule(choices=("none", "constant", "linear", "sahoo")),
+    "flow.sigma": Rule(**_NONNEG, le=100.0, unit="N/m"),
+    "flow.sigma_reference_temperature": Rule(**_POS, le=1.0e5, unit="K"),
+    "flow.curvature": Rule(choices=("seed", "moment")),
+    "flow.neighbor_skin": Rule(**_NONNEG, le=1.0),
+    # the square droplet
+    "droplet.side": Rule(**_POS, lt=1.0, unit="m"),
+    "droplet.particles_per_side": Rule(ge=8, le=1000),
+    "droplet.temperature": Rule(**_POS, le=1.0e5, unit="K"),
+    "droplet.shape": Rule(choices=("square", "round")),
+    "droplet.series_outputs": Rule(ge=1, le=10000),
+    "droplet.shape_times": Rule(**_POS, le=1.0e6, unit="s"),
+    # keys of the scenario files that had no rule
+    "material.reference_temperature": Rule(**_POS, le=1.0e5, unit="K"),
+    "laser.entry_height": Rule(ge=-1.0, le=1.0, unit="m"),
+    "laser.start_x": Rule(ge=-1.0, le=1.0, unit="m"),
+    "flow.gravity": Rule(ge=-1.0e4, le=1.0e4, unit="m/s^2", length=3),
+    "flow.dsigma_dT": Rule(ge=-1.0, le=1.0, unit="N/(m K)"),
+    "substrate.length_x": Rule(**_POS, lt=1.0, unit="m"),
+    "substrate.length_y": Rule(**_POS, lt=1.0, unit="m"),
+    "substrate.thickness": Rule(**_POS, lt=1.0, unit="m"),
+    "substrate.initial_temperature": Rule(**_POS, le=1.0e5, unit="K"),
+    "substrate.fixed_layers": Rule(ge=0, le=1000, unit="particle layers"),
+    "powder.seed": Rule(ge=0, le=2**63 - 1),
+    "powder.layer_height": Rule(**_POS, lt=1.0, unit="m"),
+    "measure.melt_threshold_K": Rule(**_POS, le=1.0e5, unit="K"),
+    # shared by every scenario (common.toml)
+    "numerics.checkpoint_every_steps": Rule(ge=0, le=10**15, unit="steps"),
+    "guard.every_steps": Rule(ge=0, le=10**9, unit="steps"),
+    "guard.every_chunks": Rule(ge=1, le=10**6, unit="chunks"),
+    "guard.domain_margin": Rule(ge=0.0, le=1.0e3, unit="of the largest extent"),
+    "guard.domain_lower": Rule(ge=-1.0e6, le=1.0e6, unit="m", length=3),
+    "guard.domain_upper": Rule(ge=-1.0e6, le=1.0e6, unit="m", length=3),
+    "guard.density_ratio_min": Rule(ge=0.0, lt=1.0),
+    "guard.density_ratio_max": Rule(ge=0.0, le=1.0e6),
+    "guard.max_speed": Rule(ge=0.0, le=1.0e9, unit="m/s"),
+    "guard.min_temperature": Rule(ge=0.0, le=1.0e6, unit="K"),
+    "guard.max_temperature": Rule(ge=0.0, le=1.0e9, unit="K"),
 }
+
+
+#: pairs (a, b) that must satisfy a <= b (a < b where the third item is "<"); skipped where a key is
+#: absent or, for the guard's bounds, where the upper bound is 0 (off)
+ORDERED = (
+    ("material.solidus", "material.liquidus", "<="),
+    ("laser.on", "laser.off", "<"),
+    ("guard.min_temperature", "guard.max_temperature", "<"),
+    ("guard.density_ratio_min", "guard.density_ratio_max", "<"),
+)
 
 
 def load_toml(path: str | Path) -> dict:
@@ -123,9 +202,11 @@ def load_toml(path: str | Path) -> dict:
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
     except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{path}: not valid TOML ({e})") from None
+        raise ConfigError(f"{path}: not valid TOML ({' '.join(str(e).split())})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not valid TOML (not UTF-8 text)") from None
     except OSError as e:
-        raise ConfigError(f"{path}: cannot be read ({e.strerror})") from None
+        raise ConfigError(f"{path}: cannot be read ({e.strerror or type(e).__name__})") from None
 
 
 def dumps(config: dict) -> str:
@@ -168,27 +249,43 @@ def _type_name(value: Any) -> str:
             dict: "a table"}.get(type(value), type(value).__name__)
 
 
+def _unit_of(key: str) -> str:
+    rule = RULES.get(key.split("[", 1)[0])
+    return _in(rule.unit) if rule is not None else ""
+
+
+def _short(value: Any) -> str:
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _coerce(key: str, value: Any, default: Any) -> Any:
     """``value`` typed like ``default`` (an int passes for a float), else a ConfigError."""
     if isinstance(default, bool) or isinstance(value, bool):
         if isinstance(default, bool) and isinstance(value, bool):
             return value
     elif isinstance(default, float) and isinstance(value, (int, float)):
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:
+            value = math.inf
         if not math.isfinite(value):
-            raise ConfigError(f"{key}: must be a finite number, got {value}")
+            raise ConfigError(f"{key}: must be a finite number{_unit_of(key)}, got {_short(value)}")
         return value
-    elif isinstance(default, int) and isinstance(value, int):
-        return value
-    elif isinstance(default, str) and isinstance(value, str):
+    elif isinstance(default, int) and isinstance(value, int) or isinstance(default, str) and isinstance(value, str):
         return value
     elif isinstance(default, list) and isinstance(value, list):
         if default:
             return [_coerce(f"{key}[{i}]", v, default[0]) for i, v in enumerate(value)]
+        for i, v in enumerate(value):
+            if isinstance(v, (list, dict)) or not isinstance(v, (int, float, str, bool)):
+                raise ConfigError(f"{key}[{i}]: expected a number or a string, got {_short(v)}")
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ConfigError(f"{key}[{i}]: must be a finite number{_unit_of(key)}, got {v}")
         return value
     elif isinstance(default, dict) and isinstance(value, dict):
         return value
-    raise ConfigError(f"{key}: expected {_type_name(default)}, got {value!r}")
+    raise ConfigError(f"{key}: expected {_type_name(default)}{_unit_of(key)}, got {_short(value)}")
 
 
 def _merge(schema: dict, target: dict, override: dict, prefix: str) -> None:
@@ -198,7 +295,7 @@ def _merge(schema: dict, target: dict, override: dict, prefix: str) -> None:
             raise _unknown(name, schema if not prefix else {**schema})
         if isinstance(schema[k], dict):
             if not isinstance(v, dict):
-                raise ConfigError(f"{name}: expected a table, got {v!r}")
+                raise ConfigError(f"{name}: expected a table, got {_short(v)}")
             _merge(schema[k], target[k], v, name + ".")
         else:
             target[k] = _coerce(name, v, schema[k])
@@ -238,23 +335,101 @@ def _check_rules(config: dict, prefix: str = "") -> None:
                 rule.check(name, v)
 
 
-def resolve(base: dict, preset: str | None, assignments: list[tuple[str, Any]], overlay: dict | None = None) -> dict:
-    """The resolved configuration: ``base`` without its presets, then ``overlay`` (a user's TOML
-    file), the preset, and the ``--set`` assignments, in that order, checked against the schema
-    (the keys and types of ``base``) and ``RULES``. The result records the preset's name."""
-    presets = base.get("presets", {})
-    schema = {k: v for k, v in base.items() if k != "presets"}
+def _lookup(config: dict, key: str):
+    node = config
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def _check_order(config: dict) -> None:
+    for low, high, op in ORDERED:
+        a, b = _lookup(config, low), _lookup(config, high)
+        if not isinstance(a, (int, float)) or not isinstance(b, (int, float)):
+            continue
+        if high.startswith("guard.") and b == 0:
+            continue
+        if (op == "<" and not a < b) or (op == "<=" and not a <= b):
+            raise ConfigError(f"{high}: must be {'>' if op == '<' else '>='} {low} = {a:g}{_unit_of(high)}, "
+                              f"got {b:g}")
+    ratio = _lookup(config, "guard.density_ratio_max")
+    if isinstance(ratio, float) and 0.0 < ratio <= 1.0:
+        raise ConfigError(f"guard.density_ratio_max: must be > 1 (or 0: off), got {ratio:g}")
+    lower, upper = _lookup(config, "guard.domain_lower"), _lookup(config, "guard.domain_upper")
+    if isinstance(lower, list) and isinstance(upper, list):
+        for k, (a, b) in enumerate(zip(lower, upper)):
+            if a > b:
+                raise ConfigError(f"guard.domain_upper[{k}]: must be >= guard.domain_lower[{k}] = {a:g} m, "
+                                  f"got {b:g}")
+
+
+@functools.lru_cache(maxsize=1)
+def _common_text() -> str:
+    try:
+        return COMMON_DEFAULTS.read_text()
+    except OSError as e:
+        raise ConfigError(f"{COMMON_DEFAULTS}: cannot be read ({e.strerror})") from None
+
+
+def _under(defaults: dict, config: dict) -> dict:
+    """``config`` with the keys of ``defaults`` it lacks (recursively); ``config`` wins."""
+    out = copy.deepcopy(config)
+    for k, v in defaults.items():
+        if k not in out:
+            out[k] = copy.deepcopy(v)
+        elif isinstance(v, dict) and isinstance(out[k], dict):
+            out[k] = _under(v, out[k])
+    return out
+
+
+def schema_of(base: dict) -> dict:
+    """The schema of a scenario: its TOML without the presets, over the common defaults."""
+    try:
+        common = tomllib.loads(_common_text())
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{COMMON_DEFAULTS}: not valid TOML ({e})") from None
+    return _under(common, {k: v for k, v in base.items() if k != "presets"})
+
+
+def _presets(table: Any, where: str) -> dict:
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where}presets: expected a table of presets, got {_short(table)}")
+    for name, value in table.items():
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where}presets.{name}: expected a table, got {_short(value)}")
+    return table
+
+
+def _resumable(key: str) -> bool:
+    return any(key == k or (k.endswith(".") and key.startswith(k)) for k in RESUMABLE)
+
+
+def resolve(base: dict, preset: str | None, assignments: list[tuple[str, Any]], overlay: dict | None = None,
+            resuming: bool = False) -> dict:
+    """The resolved configuration: ``base`` without its presets (over the common defaults), then
+    ``overlay`` (a user's TOML file, or a run's saved configuration; its ``run`` table is ignored),
+    the preset, and the ``--set`` assignments, in that order, checked against the schema (the keys
+    and types of ``base`` and the common defaults), ``RULES`` and ``ORDERED``. With ``resuming``,
+    only the keys of ``RESUMABLE`` may be assigned. The result records the preset's name."""
+    presets = _presets(base.get("presets", {}), "")
+    schema = schema_of(base)
     config = copy.deepcopy(schema)
     if overlay:
-        _merge(schema, config, {k: v for k, v in overlay.items() if k != "presets"}, "")
-        presets = {**presets, **overlay.get("presets", {})}
+        _merge(schema, config, {k: v for k, v in overlay.items() if k not in ("presets", "run")}, "")
+        presets = {**presets, **_presets(overlay.get("presets", {}), "file: ")}
     if preset is not None:
         if preset not in presets:
             names = ", ".join(sorted(presets)) or "none"
             raise ConfigError(f"--preset {preset}: unknown preset (this scenario has: {names})")
         _merge(schema, config, presets[preset], "")
     for key, value in assignments:
+        if resuming and not _resumable(key):
+            allowed = ", ".join(k + ("*" if k.endswith(".") else "") for k in RESUMABLE)
+            raise ConfigError(f"--set {key}: cannot change on --resume (these can: {allowed})")
         _set_dotted(schema, config, key, value)
     _check_rules(config)
+    _check_order(config)
     config.setdefault("run", {})["preset"] = preset or "default"
     return config

@@ -1,25 +1,45 @@
 """Running a scenario into a run folder (CONTRACT.md): config, snapshots, checkpoints, summary, PNGs.
 
 Everything that can be wrong with the input is found before the folder is touched: the
-configuration is resolved and validated, the device checked and the simulation built first.
+configuration is resolved and validated, the device checked, the checkpoint of a resumed run read,
+the simulation built and its initial state passed through the instability guard first.
+
+While running, every file is replaced atomically (``warp_sph.io.atomic``): a kill at any moment
+leaves complete files. A checkpoint is written when the run starts, after every output, and every
+``numerics.checkpoint_every_s`` of wall time or ``numerics.checkpoint_every_steps`` steps (at the
+chunk cadence). The instability guard (``warp_sph.guard``) raises device flags after every
+``guard.every_steps`` steps (no synchronisation) and the runner reads them after every
+``guard.every_chunks`` chunks and before any checkpoint or snapshot, so a checkpoint never holds a
+state it rejected.
+``--resume`` restores the state, the solver's carried arrays, the clock and the bookkeeping, and
+continues bit for bit (docs/robustness.md).
 """
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import json
 import logging
 import shutil
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from warp_sph.diagnostics import energy_audit, energy_totals
+from warp_sph.guard import Guard, GuardSettings
 from warp_sph.io import (
     append_snapshot,
+    persistent_arrays,
     read_checkpoint,
+    remove_stale_temporaries,
+    restore_arrays,
     snapshot_arrays,
+    snapshot_steps,
+    truncate_snapshots,
     write_checkpoint,
     write_text_atomic,
     write_xdmf,
@@ -30,7 +50,7 @@ from warp_sph.runtime import resolve_device
 from .base import Scenario, Simulation, scenario_named
 from .config import ConfigError, dumps, load_toml, resolve
 
-__all__ = ["SimulationFailed", "RunRequest", "prepare_run", "execute_run"]
+__all__ = ["RunRequest", "SimulationFailed", "execute_run", "prepare_run"]
 
 log = logging.getLogger("sph_slm")
 
@@ -38,42 +58,78 @@ RUN_FILES = ("config.toml", "summary.json", "particles.h5", "particles.xdmf", "c
 
 
 class SimulationFailed(RuntimeError):
-    """The simulation itself failed (non-finite values, blow-up): exit code 3."""
+    """The simulation itself failed (non-finite values, blow-up, particles lost): exit code 3."""
 
 
 class RunRequest:
-    """What ``sph-slm run`` was asked for, resolved and checked (no file written yet)."""
+    """What ``sph-slm run`` was asked for, resolved and checked (no file written yet).
+
+    With ``resume`` the configuration is the one saved in the folder's checkpoint; ``sets`` may
+    then change only the keys of ``config.RESUMABLE`` (the time step, the checkpoint cadence, the
+    guard), e.g. ``--set numerics.dt=...`` after the guard stopped a run.
+    """
 
     def __init__(self, target, out=None, device=None, preset=None, sets=(), resume=False, force=False):
         if resume and force:
             raise ConfigError("--resume and --force: choose one")
-        self.scenario, base, overlay = locate_scenario(target)
+        self.target = str(target)
+        self.scenario, base, overlay = locate_scenario(self.target)
         self.out = Path(out) if out else Path("runs") / f"{self.scenario.name}-{preset or 'default'}"
         self.resume = resume
         self.force = force
+        self.checkpoint_info = None
+        if self.out.exists() and not self.out.is_dir():
+            raise ConfigError(f"{self.out}: exists and is not a folder")
         if resume:
-            for name in ("config.toml", "checkpoint.h5"):
-                if not (self.out / name).is_file():
-                    raise ConfigError(f"{self.out / name}: no such file to resume from")
-            saved = load_toml(self.out / "config.toml")
-            preset = saved.get("run", {}).get("preset")
-            saved.pop("run", None)
-            overlay = saved
-        self.config = resolve(base, None if resume else preset, list(sets), overlay)
-        if resume:
-            self.config["run"]["preset"] = preset
+            saved, self.checkpoint_info = self._saved_config()
+            saved_preset = saved.get("run", {}).get("preset", "default")
+            if preset is not None and preset != saved_preset:
+                raise ConfigError(f"--preset {preset}: this run was made with --preset {saved_preset} "
+                                  "(a resumed run keeps its configuration)")
+            self.config = resolve(base, None, list(sets), saved, resuming=True)
+            self.config["run"]["preset"] = saved_preset
+        else:
+            self.config = resolve(base, preset, list(sets), overlay)
         self.device = resolve_device(device)
         if not resume and self.out.exists() and any(self.out.iterdir()) and not force:
             raise ConfigError(f"{self.out}: output folder exists and is not empty (use --force or --resume)")
-        if self.out.exists() and not self.out.is_dir():
-            raise ConfigError(f"{self.out}: exists and is not a folder")
+
+    def _saved_config(self) -> tuple[dict, dict]:
+        """The configuration saved with the folder's checkpoint, and the checkpoint's header."""
+        path = self.out / "checkpoint.h5"
+        if not path.is_file():
+            raise ConfigError(f"{path}: no such file to resume from (start the run again with --force)")
+        try:
+            checkpoint = read_checkpoint(path, arrays=False)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        text = checkpoint.config
+        source = f"{path} (its configuration)"
+        if not text:
+            source, text = str(self.out / "config.toml"), None
+        try:
+            saved = tomllib.loads(text) if text is not None else load_toml(self.out / "config.toml")
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"{source}: not valid TOML ({' '.join(str(e).split())})") from None
+        name = saved.get("scenario", {}).get("name") if isinstance(saved.get("scenario"), dict) else None
+        if name != self.scenario.name:
+            raise ConfigError(f"{path}: a run of scenario {name!r}, not {self.scenario.name!r}")
+        particles = self.out / "particles.h5"
+        if particles.exists():
+            try:
+                snapshot_steps(particles)
+            except (OSError, KeyError, ValueError) as e:
+                raise ConfigError(f"{particles}: not readable ({' '.join(str(e).split())})") from None
+        info = {"time": checkpoint.time, "step": checkpoint.step, "particle_count": checkpoint.particle_count}
+        return saved, info
 
 
 def locate_scenario(target: str) -> tuple[Scenario, dict, dict | None]:
     """A built-in name, or a TOML file whose ``scenario.name`` names a built-in scenario."""
     if target.endswith(".toml"):
         overlay = load_toml(target)
-        name = overlay.get("scenario", {}).get("name")
+        table = overlay.get("scenario")
+        name = table.get("name") if isinstance(table, dict) else None
         if not isinstance(name, str):
             raise ConfigError(f"{target}: scenario.name is missing (it names a built-in scenario)")
         scenario = scenario_named(name)
@@ -83,73 +139,209 @@ def locate_scenario(target: str) -> tuple[Scenario, dict, dict | None]:
 
 
 def prepare_run(request: RunRequest) -> Simulation:
-    """Build the simulation (errors here are input errors: nothing has been written)."""
-    return request.scenario.build(request.config, request.device)
+    """Build the simulation and check its initial state (errors here are input errors: nothing has
+    been written)."""
+    try:
+        sim = request.scenario.build(request.config, request.device)
+    except MemoryError:
+        raise ConfigError("the configuration needs more memory than this machine has (fewer particles: "
+                          "a larger numerics.dx)") from None
+    info = request.checkpoint_info
+    if info is not None and info["particle_count"] != sim.model.particle_count:
+        raise ConfigError(f"{request.out / 'checkpoint.h5'}: holds {info['particle_count']} particles, the "
+                          f"configuration builds {sim.model.particle_count}")
+    if info is None:
+        hit = Guard(sim.model, guard_settings(request.config)).check(sim.state)
+        if hit is not None:
+            raise ConfigError(f"the initial state fails the guard: {hit.message()} (check the scenario or "
+                              "the guard.* bounds)")
+    return sim
+
+
+def guard_settings(config: dict) -> GuardSettings:
+    return GuardSettings.from_table(config.get("guard", {}))
+
+
+def _rng_states(context: dict) -> dict:
+    return {k: v.bit_generator.state for k, v in context.items() if isinstance(v, np.random.Generator)}
+
+
+def _restore_rng_states(context: dict, states: dict) -> None:
+    for k, state in states.items():
+        if isinstance(context.get(k), np.random.Generator):
+            context[k].bit_generator.state = state
+
+
+def _advice(config: dict) -> str:
+    num = config.get("numerics", {})
+    if num.get("dt", 0.0) > 0.0:
+        return f"--set numerics.dt={num['dt'] / 10:g}"
+    if "max_dt" in num:
+        return f"--set numerics.max_dt={num['max_dt'] / 10:g} (or smaller numerics.cfl_* factors)"
+    return "--set guard.<bound>=... if the bound was too tight"
+
+
+class _Run:
+    """The mutable bookkeeping of one execution: records, outputs done, checkpoints, guard checks."""
+
+    def __init__(self, request: RunRequest, sim: Simulation):
+        self.request, self.sim = request, sim
+        self.out = request.out
+        self.checkpoint_path = self.out / "checkpoint.h5"
+        config = request.config
+        num = config.get("numerics", {})
+        self.every_s = float(num.get("checkpoint_every_s", 600.0))
+        self.every_steps = int(num.get("checkpoint_every_steps", 0))
+        self.every_chunks = int(config.get("guard", {}).get("every_chunks", 1))
+        self.guard_every_steps = int(config.get("guard", {}).get("every_steps", 1))
+        self.guard = Guard(sim.model, guard_settings(config))
+        self.config_text = dumps(config)
+        self.records: list[dict] = []
+        self.next_output = 0
+        self.wall_before = 0.0
+        self.energy_start = None
+        self.start_wall = time.perf_counter()
+        self.last_checkpoint_wall = self.start_wall
+        self.last_checkpoint = (0.0, 0)
+        self.last_clean = None
+        self.calls = 0
+
+    def restore(self) -> None:
+        """State, solver arrays, random states and bookkeeping from the folder's checkpoint."""
+        sim = self.sim
+        checkpoint = read_checkpoint(self.checkpoint_path)
+        sim.state = checkpoint.state(self.request.device)
+        restore_arrays(sim.solver, checkpoint.arrays)
+        extra = checkpoint.extra
+        _restore_rng_states(sim.context, extra.get("rng_states", {}))
+        self.records, self.next_output = extra["records"], extra["next_output"]
+        self.wall_before, self.energy_start = extra["wall_time_s"], extra["energy_start"]
+        self.last_checkpoint = (checkpoint.time, checkpoint.step)
+        self.last_clean = self.last_checkpoint
+        removed = remove_stale_temporaries(self.out, RUN_FILES)
+        if removed:
+            log.info("removed %d temporary file(s) of an interrupted write", len(removed))
+        particles = self.out / "particles.h5"
+        if particles.exists():
+            dropped = truncate_snapshots(particles, checkpoint.step)
+            if dropped:
+                log.info("dropped snapshots at steps %s, written after the checkpoint", dropped)
+            write_xdmf(particles, self.out / "particles.xdmf")
+        log.info("resuming %s at t = %.6g s, step %d", self.out, checkpoint.time, checkpoint.step)
+
+    def save_checkpoint(self) -> None:
+        t, step = self.sim.state.clock()
+        write_checkpoint(self.checkpoint_path, self.sim.state, {
+            "records": self.records, "next_output": self.next_output, "energy_start": self.energy_start,
+            "wall_time_s": self.wall_before + time.perf_counter() - self.start_wall,
+            "rng_states": _rng_states(self.sim.context), "scenario": self.request.scenario.name,
+        }, arrays=persistent_arrays(self.sim.solver), config=self.config_text)
+        self.last_checkpoint_wall = time.perf_counter()
+        self.last_checkpoint = (t, step)
+
+    def check(self, t: float, step: int) -> None:
+        """The guard on the current state; SimulationFailed on a hit."""
+        if self.last_clean is not None and self.last_clean[1] == step and self.last_clean[0] == t:
+            return
+        hit = self.guard.check(self.sim.state)
+        if hit is None:
+            self.last_clean = (t, step)
+            return
+        clean = "" if self.last_clean is None else (f"; last clean check at t = {self.last_clean[0]:.6g} s, "
+                                                     f"step {self.last_clean[1]}")
+        ck_t, ck_step = self.last_checkpoint
+        raise SimulationFailed(
+            f"{hit.message()}{clean}. The last good checkpoint, {self.checkpoint_path} (t = {ck_t:.6g} s, step "
+            f"{ck_step}), is kept: continue with sph-slm run {self.request.target} --out {self.out} --resume "
+            f"{_advice(self.request.config)}"
+        )
+
+    @contextlib.contextmanager
+    def guarded_steps(self):
+        """While inside, the solver raises the guard's flags after every ``guard.every_steps`` steps
+        (its ``step`` wrapped on this instance, so that no solver code changes; device work only)."""
+        solver, every = self.sim.solver, self.guard_every_steps
+        if every <= 0:
+            yield
+            return
+        inner = solver.step
+        counter = itertools.count(1)
+
+        def step(state):
+            inner(state)
+            if next(counter) % every == 0:
+                self.guard.launch(state)
+
+        solver.step = step
+        try:
+            yield
+        finally:
+            del solver.step
+
+    def progress(self, t: float, step: int) -> None:
+        """The solver's callback after each chunk: guard and checkpoint cadences."""
+        self.calls += 1
+        due = (time.perf_counter() - self.last_checkpoint_wall > self.every_s
+               or (self.every_steps > 0 and step - self.last_checkpoint[1] >= self.every_steps))
+        if due or self.calls % self.every_chunks == 0:
+            self.check(t, step)
+        if due:
+            self.save_checkpoint()
 
 
 def execute_run(request: RunRequest, sim: Simulation, quiet: bool = False) -> dict:
     """Run to the end, writing the run folder; returns the summary. Raises SimulationFailed."""
     out, scenario, config = request.out, request.scenario, request.config
-    records: list[dict] = []
-    next_output, wall_before = 0, 0.0
-    energy_start = energy_totals(sim.model, sim.state)
+    run = _Run(request, sim)
     if request.resume:
-        sim.state, extra = read_checkpoint(out / "checkpoint.h5", request.device)
-        records, next_output, wall_before = extra["records"], extra["next_output"], extra["wall_time_s"]
-        energy_start = extra["energy_start"]
-        log.info("resuming %s at t = %.6g s", out, sim.state.clock()[0])
+        run.restore()
     else:
         if request.force and out.exists():
             shutil.rmtree(out)
         out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "config.toml", dumps(config))
-    checkpoint_every = float(config.get("numerics", {}).get("checkpoint_every_s", 600.0))
+        run.energy_start = energy_totals(sim.model, sim.state)
+    write_text_atomic(out / "config.toml", run.config_text)
+    if not request.resume:
+        run.save_checkpoint()
     attrs = {"scenario": scenario.name, "dim": sim.model.dim}
     # the audit closes only where no temperature is prescribed (a Dirichlet particle is a heat bath)
     audited = not np.any(sim.model.flags.numpy() & FLAG_DIRICHLET)
-    start_wall = time.perf_counter()
     start_time, start_step = sim.state.clock()
-    last_checkpoint = [time.perf_counter()]
-
-    def save_checkpoint(k):
-        write_checkpoint(out / "checkpoint.h5", sim.state, {
-            "records": records, "next_output": k, "energy_start": energy_start,
-            "wall_time_s": wall_before + time.perf_counter() - start_wall,
-        })
-        last_checkpoint[0] = time.perf_counter()
-
     bar = tqdm(total=sim.end_time, disable=quiet, unit="s(sim)", bar_format=(
         "{l_bar}{bar}| t={n:.4g}/{total:.4g} s [{elapsed}<{remaining}{postfix}]"))
     bar.update(start_time)
 
     def progress(t, step):
         bar.update(t - bar.n)
-        wall = time.perf_counter() - start_wall
+        wall = time.perf_counter() - run.start_wall
         if wall > 0 and step > start_step:
             bar.set_postfix_str(f"{sim.model.particle_count * (step - start_step) / wall:.3g} particle-steps/s")
-        if time.perf_counter() - last_checkpoint[0] > checkpoint_every:
-            save_checkpoint(next_output)
+        run.progress(t, step)
 
+    snap = None
     try:
-        for k in range(next_output, len(sim.output_times)):
-            sim.solver.advance(sim.state, sim.output_times[k], progress=progress)
-            snap = snapshot_arrays(sim.state, sim.model)
-            check_finite(snap)
-            append_snapshot(out / "particles.h5", snap, attrs)
-            write_xdmf(out / "particles.h5", out / "particles.xdmf")
-            record = scenario.measure(sim, snap)
-            if audited:
-                record["energy"] = energy_audit(energy_start, energy_totals(sim.model, sim.state))
-                log.info("energy: deposited %.6g J, lost %.6g J, particles %+.6g J, residual %.2e",
-                         record["energy"]["deposited_J"], record["energy"]["lost_J"],
-                         record["energy"]["particle_energy_change_J"], record["energy"]["residual_rel"])
-            records.append(record)
-            next_output = k + 1
-            save_checkpoint(next_output)
-            log.info("t = %.6g s: snapshot %d written", snap["time"], k)
+        with run.guarded_steps():
+            for k in range(run.next_output, len(sim.output_times)):
+                sim.solver.advance(sim.state, sim.output_times[k], progress=progress)
+                run.check(*sim.state.clock())
+                snap = snapshot_arrays(sim.state, sim.model)
+                append_snapshot(out / "particles.h5", snap, attrs)
+                write_xdmf(out / "particles.h5", out / "particles.xdmf")
+                record = scenario.measure(sim, snap)
+                if audited:
+                    record["energy"] = energy_audit(run.energy_start, energy_totals(sim.model, sim.state))
+                    log.info("energy: deposited %.6g J, lost %.6g J, particles %+.6g J, residual %.2e",
+                             record["energy"]["deposited_J"], record["energy"]["lost_J"],
+                             record["energy"]["particle_energy_change_J"], record["energy"]["residual_rel"])
+                run.records.append(record)
+                run.next_output = k + 1
+                run.save_checkpoint()
+                log.info("t = %.6g s: snapshot %d written", snap["time"], k)
     finally:
         bar.close()
-    wall = wall_before + time.perf_counter() - start_wall
+    if snap is None:
+        snap = snapshot_arrays(sim.state, sim.model)
+    wall = run.wall_before + time.perf_counter() - run.start_wall
     physical_time, steps = sim.state.clock()
     summary = {
         "scenario": scenario.name,
@@ -161,22 +353,9 @@ def execute_run(request: RunRequest, sim: Simulation, quiet: bool = False) -> di
         "wall_time_s": float(wall),
         "particle_steps_per_s": float(sim.model.particle_count * steps / wall) if wall > 0 else 0.0,
     }
-    if audited:
-        summary["energy_audit"] = records[-1]["energy"]
-    summary.update(scenario.summarize(config, records, snap))
+    if audited and run.records:
+        summary["energy_audit"] = run.records[-1]["energy"]
+    summary.update(scenario.summarize(config, run.records, snap))
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-    scenario.figures(config, records, out)
+    scenario.figures(config, run.records, out)
     return summary
-
-
-def check_finite(snap: dict) -> None:
-    """SimulationFailed naming the first particle with a non-finite field."""
-    for field in ("position", "velocity", "density", "temperature"):
-        values = np.asarray(snap[field])
-        bad = ~np.isfinite(values.reshape(values.shape[0], -1)).all(axis=1)
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise SimulationFailed(
-                f"non-finite {field} at t = {snap['time']:.6g} s for particle id {int(snap['id'][i])} "
-                f"(position {snap['position'][i].tolist()})"
-            )

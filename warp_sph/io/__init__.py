@@ -1,17 +1,38 @@
 """Output: HDF5 snapshots with an XDMF index, restart checkpoints, all written atomically."""
 
-from .atomic import atomic_path, write_text_atomic
-from .checkpoint import read_checkpoint, write_checkpoint
-from .snapshots import SNAPSHOT_FIELDS, append_snapshot, read_snapshots, snapshot_arrays
+from .atomic import atomic_path, remove_stale_temporaries, write_text_atomic
+from .checkpoint import (
+    CHECKPOINT_FORMAT,
+    Checkpoint,
+    persistent_arrays,
+    read_checkpoint,
+    restore_arrays,
+    write_checkpoint,
+)
+from .snapshots import (
+    SNAPSHOT_FIELDS,
+    append_snapshot,
+    read_snapshots,
+    snapshot_arrays,
+    snapshot_steps,
+    truncate_snapshots,
+)
 from .xdmf import write_xdmf
 
 __all__ = [
+    "CHECKPOINT_FORMAT",
     "SNAPSHOT_FIELDS",
+    "Checkpoint",
     "append_snapshot",
     "atomic_path",
+    "persistent_arrays",
     "read_checkpoint",
     "read_snapshots",
+    "remove_stale_temporaries",
+    "restore_arrays",
     "snapshot_arrays",
+    "snapshot_steps",
+    "truncate_snapshots",
     "write_checkpoint",
     "write_text_atomic",
     "write_xdmf",

@@ -10,7 +10,10 @@ import os
 import shutil
 from pathlib import Path
 
-__all__ = ["atomic_path", "write_text_atomic"]
+__all__ = ["TEMPORARY_MARK", "atomic_path", "remove_stale_temporaries", "write_text_atomic"]
+
+#: what a temporary file's name holds between the target's name and the writer's process id
+TEMPORARY_MARK = ".tmp"
 
 
 @contextlib.contextmanager
@@ -21,7 +24,7 @@ def atomic_path(target: str | Path, copy_existing: bool = False):
     On an exception the temporary file is removed and ``target`` is untouched.
     """
     target = Path(target)
-    tmp = target.with_name(f".{target.name}.tmp{os.getpid()}")
+    tmp = target.with_name(f".{target.name}{TEMPORARY_MARK}{os.getpid()}")
     try:
         if copy_existing and target.exists():
             shutil.copyfile(target, tmp)
@@ -42,3 +45,16 @@ def atomic_path(target: str | Path, copy_existing: bool = False):
 def write_text_atomic(target: str | Path, text: str) -> None:
     with atomic_path(target) as tmp:
         Path(tmp).write_text(text)
+
+
+def remove_stale_temporaries(folder: str | Path, names) -> list[Path]:
+    """Remove the temporary files that a killed writer left for the targets ``names`` in ``folder``
+    (``.NAME.tmpPID``); returns the paths removed."""
+    folder = Path(folder)
+    removed = []
+    for name in names:
+        for path in folder.glob(f".{name}{TEMPORARY_MARK}*"):
+            if path.is_file() and path.name[len(name) + 1 + len(TEMPORARY_MARK):].isdigit():
+                path.unlink()
+                removed.append(path)
+    return removed

@@ -1,4 +1,20 @@
-"""Restart files: every state field, the clock and the run's own bookkeeping, in one HDF5 file."""
+"""Restart files: everything a continuation needs, in one HDF5 file written atomically.
+
+Layout of ``checkpoint.h5``:
+
+    /state/<field>     every field of ``warp_sph.state.FIELDS``, bit for bit
+    /solver/<name>     arrays the solver carries from step to step (compensated-sum carries, the dt
+                       candidate, flags...), bit for bit
+    attrs time, dt, step   the device clock (float64, float64, int64)
+    attrs format       ``CHECKPOINT_FORMAT``
+    attrs config       the resolved configuration (TOML text)
+    attrs extra        the run's own bookkeeping (JSON): records, next output, energy at the start,
+                       wall time, random states
+
+The laser and prescribed temperatures are pure functions of the device time, so the clock restores
+them. A checkpoint is written to a temporary file, fsynced and renamed over the old one, so a kill
+at any moment leaves either the previous checkpoint or the new one, complete.
+"""
 
 from __future__ import annotations
 
@@ -7,33 +23,115 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import warp as wp
 
-from ..state import FIELDS, State
+from ..state import CLOCK, FIELDS, State
 from .atomic import atomic_path
 
-__all__ = ["write_checkpoint", "read_checkpoint"]
+__all__ = [
+    "CHECKPOINT_FORMAT",
+    "Checkpoint",
+    "persistent_arrays",
+    "read_checkpoint",
+    "restore_arrays",
+    "write_checkpoint",
+]
+
+CHECKPOINT_FORMAT = 2
 
 
-def write_checkpoint(path: str | Path, state: State, extra: dict) -> None:
-    """Save ``state`` exactly (bit for bit) and ``extra`` (JSON-serialisable run data), atomically."""
+class Checkpoint:
+    """What :func:`read_checkpoint` returns: host arrays of the state and the solver, the clock,
+    the configuration text and the run's bookkeeping."""
+
+    def __init__(self, fields: dict, clock: dict, arrays: dict, config: str, extra: dict, particle_count: int):
+        self.fields = fields
+        self.particle_count = particle_count
+        self.clock = clock
+        self.arrays = arrays
+        self.config = config
+        self.extra = extra
+
+    @property
+    def time(self) -> float:
+        return float(self.clock["time"])
+
+    @property
+    def step(self) -> int:
+        return int(self.clock["step"])
+
+    def state(self, device: str) -> State:
+        """The state on ``device``, bit for bit as saved."""
+        return State.from_numpy(device, **self.fields, **self.clock)
+
+
+def persistent_arrays(obj) -> dict[str, wp.array]:
+    """The ``wp.array`` attributes of ``obj`` (a solver), by name: what it may carry between steps.
+
+    Scratch arrays recomputed every step are included too; restoring them is harmless, and saving
+    everything keeps a continuation exact whatever a solver chooses to carry.
+    """
+    return {name: value for name, value in sorted(vars(obj).items()) if isinstance(value, wp.array)}
+
+
+def restore_arrays(obj, arrays: dict[str, np.ndarray]) -> list[str]:
+    """Copy saved host arrays into the same-named ``wp.array`` attributes of ``obj`` where shape and
+    dtype agree; returns the names restored."""
+    restored = []
+    current = persistent_arrays(obj)
+    for name, value in arrays.items():
+        target = current.get(name)
+        if target is None:
+            continue
+        host = target.numpy()
+        if host.shape != value.shape or host.dtype != value.dtype:
+            continue
+        target.assign(wp.array(value, dtype=target.dtype, device=target.device))
+        restored.append(name)
+    return restored
+
+
+def write_checkpoint(path: str | Path, state: State, extra: dict, arrays: dict | None = None,
+                     config: str = "") -> None:
+    """Save ``state`` and the solver's ``arrays`` exactly (bit for bit), the configuration text and
+    ``extra`` (JSON-serialisable run data), atomically."""
     host = state.to_numpy()
-    with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w") as f:
-            for name in FIELDS:
-                f.create_dataset(f"state/{name}", data=host[name])
-            for name in ("time", "dt", "step"):
-                f.attrs[name] = host[name]
-            f.attrs["extra"] = json.dumps(extra)
+    saved = {name: array.numpy().copy() for name, array in (arrays or {}).items()}
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        for name in FIELDS:
+            f.create_dataset(f"state/{name}", data=host[name])
+        group = f.create_group("solver")
+        for name, value in saved.items():
+            group.create_dataset(name, data=value)
+        for name in CLOCK:
+            f.attrs[name] = host[name]
+        f.attrs["format"] = CHECKPOINT_FORMAT
+        f.attrs["config"] = config
+        f.attrs["extra"] = json.dumps(extra)
 
 
-def read_checkpoint(path: str | Path, device: str) -> tuple[State, dict]:
-    """The state and the extra data of a checkpoint; raises ``ValueError`` naming a broken file."""
+def read_checkpoint(path: str | Path, arrays: bool = True) -> Checkpoint:
+    """Read a checkpoint (with ``arrays`` false only its header: clock, configuration, bookkeeping
+    and particle count); raises ``ValueError`` naming the file when it is missing, broken or
+    incomplete."""
     try:
         with h5py.File(path, "r") as f:
-            fields = {name: f[f"state/{name}"][()] for name in FIELDS}
-            clock = {name: f.attrs[name] for name in ("time", "dt", "step")}
+            shapes = {name: f[f"state/{name}"].shape for name in FIELDS}
+            fields = {name: f[f"state/{name}"][()] for name in FIELDS} if arrays else {}
+            clock = {name: np.asarray(f.attrs[name]).item() for name in CLOCK}
+            solver = f.get("solver")
+            saved = {name: solver[name][()] for name in solver} if arrays and solver is not None else {}
+            config = f.attrs.get("config", "")
+            config = config.decode() if isinstance(config, bytes) else str(config)
             extra = json.loads(f.attrs["extra"])
-    except (OSError, KeyError, json.JSONDecodeError) as e:
-        raise ValueError(f"{path}: not a readable checkpoint ({e})") from None
-    state = State.from_numpy(device, **fields, **{k: np.asarray(v).item() for k, v in clock.items()})
-    return state, extra
+            if not isinstance(extra, dict):
+                raise TypeError("attribute extra is not a table")
+    except (OSError, KeyError, TypeError, ValueError) as e:
+        reason = " ".join(str(e).split()) or type(e).__name__
+        raise ValueError(f"{path}: not a readable checkpoint ({reason})") from None
+    n = shapes["position"][0] if shapes["position"] else 0
+    for name, shape in shapes.items():
+        if not shape or shape[0] != n:
+            raise ValueError(f"{path}: not a readable checkpoint (state/{name} has shape {shape}, position "
+                             f"{n} rows)")
+    return Checkpoint(fields, clock, saved, config, extra, n)

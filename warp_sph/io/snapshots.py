@@ -1,4 +1,9 @@
-"""Particle snapshots in ``particles.h5`` (CONTRACT.md): one group per output, ``/snapshots/NNNNNN``."""
+"""Particle snapshots in ``particles.h5`` (CONTRACT.md): one group per output, ``/snapshots/NNNNNN``.
+
+Every change to the file (an appended snapshot, a truncation on resume) writes a new file beside it
+and renames it over the old one (``atomic.atomic_path``), so a kill at any moment leaves the
+previous complete file, and every snapshot written before it stays readable.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +14,8 @@ import numpy as np
 
 from .atomic import atomic_path
 
-__all__ = ["SNAPSHOT_FIELDS", "snapshot_arrays", "append_snapshot", "read_snapshots"]
+__all__ = ["SNAPSHOT_FIELDS", "append_snapshot", "read_snapshots", "snapshot_arrays", "snapshot_steps",
+           "truncate_snapshots"]
 
 SNAPSHOT_FIELDS = {
     # name: (numpy dtype, unit)
@@ -44,20 +50,19 @@ def append_snapshot(path: str | Path, arrays: dict, attrs: dict) -> str:
     file's root attributes (``scenario``, ``dim``), written when the file is new.
     """
     name = f"snapshots/{int(arrays['step']):06d}"
-    with atomic_path(path, copy_existing=True) as tmp:
-        with h5py.File(tmp, "a") as f:
-            for key, value in attrs.items():
-                f.attrs[key] = value
-            f.attrs["units"] = "SI"
-            if name in f:
-                del f[name]
-            group = f.create_group(name)
-            group.attrs["time"] = float(arrays["time"])
-            group.attrs["step"] = int(arrays["step"])
-            for field, (dtype, unit) in SNAPSHOT_FIELDS.items():
-                data = group.create_dataset(field, data=np.asarray(arrays[field], dtype=dtype))
-                if unit:
-                    data.attrs["unit"] = unit
+    with atomic_path(path, copy_existing=True) as tmp, h5py.File(tmp, "a") as f:
+        for key, value in attrs.items():
+            f.attrs[key] = value
+        f.attrs["units"] = "SI"
+        if name in f:
+            del f[name]
+        group = f.create_group(name)
+        group.attrs["time"] = float(arrays["time"])
+        group.attrs["step"] = int(arrays["step"])
+        for field, (dtype, unit) in SNAPSHOT_FIELDS.items():
+            data = group.create_dataset(field, data=np.asarray(arrays[field], dtype=dtype))
+            if unit:
+                data.attrs["unit"] = unit
     return name
 
 
@@ -72,3 +77,27 @@ def read_snapshots(path: str | Path) -> list[dict]:
             snap["step"] = int(group.attrs["step"])
             out.append(snap)
     return out
+
+
+def snapshot_steps(path: str | Path) -> list[int]:
+    """The steps of the snapshots in ``path`` (ascending); raises ``OSError`` for a broken file."""
+    with h5py.File(path, "r") as f:
+        return sorted(int(f["snapshots"][key].attrs["step"]) for key in f.get("snapshots", {}))
+
+
+def truncate_snapshots(path: str | Path, last_step: int) -> list[int]:
+    """Drop the snapshots after step ``last_step`` (written after the checkpoint a run resumes from),
+    atomically; returns the steps dropped. A file without such snapshots is left untouched."""
+    path = Path(path)
+    dropped = [step for step in snapshot_steps(path) if step > last_step]
+    if not dropped:
+        return []
+    with atomic_path(path) as tmp, h5py.File(path, "r") as source, h5py.File(tmp, "w") as f:
+        for key, value in source.attrs.items():
+            f.attrs[key] = value
+        snaps = f.create_group("snapshots")
+        for key in sorted(source.get("snapshots", {})):
+            group = source["snapshots"][key]
+            if int(group.attrs["step"]) <= last_step:
+                source.copy(group, snaps, name=key)
+    return dropped
