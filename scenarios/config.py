@@ -352,8 +352,9 @@ def _check_order(config: dict) -> None:
         if high.startswith("guard.") and b == 0:
             continue
         if (op == "<" and not a < b) or (op == "<=" and not a <= b):
-            raise ConfigError(f"{high}: must be {'>' if op == '<' else '>='} {low} = {a:g}{_unit_of(high)}, "
-                              f"got {b:g}")
+            rule = RULES.get(high)
+            unit = f" {rule.unit}" if rule is not None and rule.unit else ""
+            raise ConfigError(f"{high}: must be {'>' if op == '<' else '>='} {low} = {a:g}{unit}, got {b:g}{unit}")
     ratio = _lookup(config, "guard.density_ratio_max")
     if isinstance(ratio, float) and 0.0 < ratio <= 1.0:
         raise ConfigError(f"guard.density_ratio_max: must be > 1 (or 0: off), got {ratio:g}")
@@ -418,7 +419,7 @@ def resolve(base: dict, preset: str | None, assignments: list[tuple[str, Any]], 
     config = copy.deepcopy(schema)
     if overlay:
         _merge(schema, config, {k: v for k, v in overlay.items() if k not in ("presets", "run")}, "")
-        presets = {**presets, **_presets(overlay.get("presets", {}), "file: ")}
+        presets = {**presets, **_presets(overlay.get("presets", {}), "")}
     if preset is not None:
         if preset not in presets:
             names = ", ".join(sorted(presets)) or "none"

@@ -90,6 +90,9 @@ class RunRequest:
             self.config["run"]["preset"] = saved_preset
         else:
             self.config = resolve(base, preset, list(sets), overlay)
+        named = self.config.get("scenario", {}).get("name", self.scenario.name)
+        if named != self.scenario.name:
+            raise ConfigError(f"scenario.name: {named!r} is not this run's scenario {self.scenario.name!r}")
         self.device = resolve_device(device)
         if not resume and self.out.exists() and any(self.out.iterdir()) and not force:
             raise ConfigError(f"{self.out}: output folder exists and is not empty (use --force or --resume)")

@@ -1,0 +1,140 @@
+"""Restarts: a run killed with SIGKILL and resumed ends bit for bit where an uninterrupted run ends;
+every file a kill leaves behind is complete and readable (docs/robustness.md)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from scenarios.cli import main
+from warp_sph.io import read_checkpoint, read_snapshots, remove_stale_temporaries
+
+# Stefan quick (206 particles, dt = 1e-4 s) to t = 2 s: 20 000 steps, outputs at steps 5000, 10 000 and
+# 20 000, a checkpoint every 2500 steps; the kill comes at a checkpoint between two outputs.
+RUN = ["run", "stefan", "--preset", "quick", "--quiet",
+       "--set", "numerics.end_time=2.0", "--set", "numerics.output_times=[0.5, 1.0, 2.0]",
+       "--set", "numerics.chunk=250", "--set", "numerics.checkpoint_every_steps=2500"]
+KILL_AT_STEP = 7500
+FINAL_STEP = 20000
+
+
+def checkpoint_step(folder) -> int:
+    try:
+        with h5py.File(folder / "checkpoint.h5", "r") as f:
+            return int(f.attrs["step"])
+    except (OSError, KeyError):
+        return -1
+
+
+def assert_bit_identical(reference, other):
+    """Every snapshot: same step and time, and every field equal bit for bit (NaN included)."""
+    a, b = read_snapshots(reference / "particles.h5"), read_snapshots(other / "particles.h5")
+    assert [s["step"] for s in a] == [s["step"] for s in b]
+    for x, y in zip(a, b):
+        assert x["time"] == y["time"]
+        for field, value in x.items():
+            if isinstance(value, np.ndarray):
+                assert value.dtype == y[field].dtype and value.shape == y[field].shape, field
+                assert value.tobytes() == y[field].tobytes(), f"{field} differs at step {x['step']}"
+
+
+def kill_when(proc, folder, condition, timeout=120.0) -> int:
+    """SIGKILL ``proc`` as soon as ``condition(checkpoint step)`` holds; returns that step."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        step = checkpoint_step(folder)
+        if condition(step):
+            assert proc.poll() is None, "the run ended before it could be killed"
+            proc.send_signal(signal.SIGKILL)
+            proc.wait(timeout=30)
+            return step
+        if proc.poll() is not None:
+            pytest.fail(f"the run ended early: {proc.stderr.read()}")
+        time.sleep(0.02)
+    proc.kill()
+    pytest.fail("no checkpoint in time")
+
+
+def test_sigkill_mid_run_then_resume_is_bit_identical(tmp_path):
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "scenarios", *RUN, "--out", str(killed)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    step = kill_when(proc, killed, lambda s: s >= KILL_AT_STEP)
+    assert proc.returncode == -signal.SIGKILL
+    assert KILL_AT_STEP <= step < FINAL_STEP
+    # what the kill left is complete: the checkpoint reads, the snapshots before it read
+    assert read_checkpoint(killed / "checkpoint.h5").step == step
+    written = read_snapshots(killed / "particles.h5")
+    assert written and all(s["step"] <= step for s in written)
+    assert not (killed / "summary.json").exists()
+    # a kill in the middle of writing a snapshot and a checkpoint leaves partial temporary files
+    # beside the complete ones (warp_sph.io.atomic): plant them as such a kill would
+    partial = (killed / "particles.h5").read_bytes()
+    (killed / ".particles.h5.tmp4194301").write_bytes(partial[: len(partial) // 2])
+    (killed / ".checkpoint.h5.tmp4194302").write_bytes(b"\x89HDF\r\n\x1a\n")
+
+    assert main([*RUN[:2], "--out", str(killed), "--resume", "--quiet"]) == 0
+    assert not list(killed.glob(".*.tmp*"))
+    reference = tmp_path / "reference"
+    assert main([*RUN, "--out", str(reference)]) == 0
+    assert_bit_identical(reference, killed)
+    assert read_checkpoint(killed / "checkpoint.h5").step == FINAL_STEP
+    with h5py.File(killed / "particles.h5", "r") as f:
+        assert f.attrs["units"] == "SI"
+
+
+def test_resume_of_a_finished_run_rewrites_the_same_summary(tmp_path, capsys):
+    out = tmp_path / "done"
+    fast = ["--set", "numerics.end_time=0.2", "--set", "numerics.output_times=[0.1, 0.2]"]
+    assert main([*RUN, *fast, "--out", str(out)]) == 0
+    first = json.loads((out / "summary.json").read_text())
+    before = read_snapshots(out / "particles.h5")
+    assert main(["run", "stefan", "--out", str(out), "--resume", "--quiet"]) == 0
+    again = json.loads((out / "summary.json").read_text())
+    for key in ("step_count", "physical_time_s", "max_rel_error", "front_position_m", "particle_count"):
+        assert again[key] == first[key], key
+    assert len(read_snapshots(out / "particles.h5")) == len(before)
+
+
+WRITER = textwrap.dedent("""
+    import sys
+    import numpy as np
+    from warp_sph.io import SNAPSHOT_FIELDS, append_snapshot
+
+    n = 100_000
+    arrays = {name: np.zeros((n, 3) if name in ("position", "velocity") else n, dtype)
+              for name, (dtype, _) in SNAPSHOT_FIELDS.items()}
+    for step in range(10_000):
+        arrays["step"], arrays["time"] = step, 1e-3 * step
+        arrays["temperature"][:] = step
+        append_snapshot(sys.argv[1], arrays, {"scenario": "kill-test", "dim": 3})
+        print(step, flush=True)
+""")
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 0.013, 0.041])
+def test_sigkill_while_appending_snapshots_leaves_a_readable_file(tmp_path, delay_s):
+    path = tmp_path / "particles.h5"
+    proc = subprocess.Popen([sys.executable, "-c", WRITER, str(path)], stdout=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    done = [int(proc.stdout.readline()) for _ in range(3)]
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    snaps = read_snapshots(path)
+    assert len(snaps) >= len(done)
+    for snap in snaps:
+        assert snap["temperature"].shape == (100_000,)
+        assert np.all(snap["temperature"] == snap["step"])
+    # a kill mid-write leaves the writer's temporary copy beside the file; a resume removes it
+    remove_stale_temporaries(tmp_path, ["particles.h5"])
+    assert [p.name for p in tmp_path.iterdir()] == ["particles.h5"]
