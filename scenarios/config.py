@@ -288,15 +288,17 @@ def _coerce(key: str, value: Any, default: Any) -> Any:
     raise ConfigError(f"{key}: expected {_type_name(default)}{_unit_of(key)}, got {_short(value)}")
 
 
-def _merge(schema: dict, target: dict, override: dict, prefix: str) -> None:
+def _merge(schema: dict, target: dict, override: dict, prefix: str, root: dict | None = None) -> None:
+    """Assign ``override`` into ``target`` (the table at ``prefix`` of ``root``), typed by ``schema``."""
+    root = schema if root is None else root
     for k, v in override.items():
         name = f"{prefix}{k}"
         if k not in schema:
-            raise _unknown(name, schema if not prefix else {**schema})
+            raise _unknown(name, root)
         if isinstance(schema[k], dict):
             if not isinstance(v, dict):
                 raise ConfigError(f"{name}: expected a table, got {_short(v)}")
-            _merge(schema[k], target[k], v, name + ".")
+            _merge(schema[k], target[k], v, name + ".", root)
         else:
             target[k] = _coerce(name, v, schema[k])
 
@@ -311,7 +313,7 @@ def _set_dotted(schema: dict, target: dict, key: str, value: Any) -> None:
             if isinstance(node_schema[part], dict):
                 if not isinstance(value, dict):
                     raise ConfigError(f"{key}: is a table; set one of its keys instead")
-                _merge(node_schema[part], node[part], value, key + ".")
+                _merge(node_schema[part], node[part], value, key + ".", schema)
             else:
                 node[part] = _coerce(key, value, node_schema[part])
         node_schema, node = node_schema[part], node.get(part) if isinstance(node, dict) else None
@@ -403,6 +405,18 @@ def _presets(table: Any, where: str) -> dict:
     return table
 
 
+def _check_preset(schema: dict, config: dict, name: str, preset: dict) -> None:
+    """A preset not chosen is still checked (keys, types, rules), so that a broken one is found
+    before it is used."""
+    trial = copy.deepcopy(config)
+    try:
+        _merge(schema, trial, preset, "")
+        _check_rules(trial)
+        _check_order(trial)
+    except ConfigError as e:
+        raise ConfigError(f"presets.{name}: {e}") from None
+
+
 def _resumable(key: str) -> bool:
     return any(key == k or (k.endswith(".") and key.startswith(k)) for k in RESUMABLE)
 
@@ -420,10 +434,13 @@ def resolve(base: dict, preset: str | None, assignments: list[tuple[str, Any]], 
     if overlay:
         _merge(schema, config, {k: v for k, v in overlay.items() if k not in ("presets", "run")}, "")
         presets = {**presets, **_presets(overlay.get("presets", {}), "")}
+    if preset is not None and preset not in presets:
+        names = ", ".join(sorted(presets)) or "none"
+        raise ConfigError(f"--preset {preset}: unknown preset (this scenario has: {names})")
+    for name in sorted(presets):
+        if name != preset:
+            _check_preset(schema, config, name, presets[name])
     if preset is not None:
-        if preset not in presets:
-            names = ", ".join(sorted(presets)) or "none"
-            raise ConfigError(f"--preset {preset}: unknown preset (this scenario has: {names})")
         _merge(schema, config, presets[preset], "")
     for key, value in assignments:
         if resuming and not _resumable(key):
