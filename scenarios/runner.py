@@ -175,13 +175,22 @@ def _restore_rng_states(context: dict, states: dict) -> None:
             context[k].bit_generator.state = state
 
 
-def _advice(config: dict) -> str:
+_BOUND_KEYS = {4: "guard.domain_margin", 5: "guard.density_ratio_min/max", 6: "guard.max_speed",
+               7: "guard.min/max_temperature"}
+
+
+def _advice(config: dict, check: int) -> str:
+    """What to --set on the resumed run: a smaller step, or the bound that stopped it."""
     num = config.get("numerics", {})
     if num.get("dt", 0.0) > 0.0:
-        return f"--set numerics.dt={num['dt'] / 10:g}"
-    if "max_dt" in num:
-        return f"--set numerics.max_dt={num['max_dt'] / 10:g} (or smaller numerics.cfl_* factors)"
-    return "--set guard.<bound>=... if the bound was too tight"
+        text = f"--set numerics.dt={num['dt'] / 10:g} (a smaller step)"
+    elif "max_dt" in num:
+        text = f"--set numerics.max_dt={num['max_dt'] / 10:g} (or smaller numerics.cfl_* factors)"
+    else:
+        text = "--set numerics.chunk=... with smaller numerics.cfl_* factors"
+    if check in _BOUND_KEYS:
+        text += f", or relax {_BOUND_KEYS[check]} if the bound is too tight for this case"
+    return text
 
 
 class _Run:
@@ -256,7 +265,7 @@ class _Run:
         raise SimulationFailed(
             f"{hit.message()}{clean}. The last good checkpoint, {self.checkpoint_path} (t = {ck_t:.6g} s, step "
             f"{ck_step}), is kept: continue with sph-slm run {self.request.target} --out {self.out} --resume "
-            f"{_advice(self.request.config)}"
+            f"{_advice(self.request.config, hit.check)}"
         )
 
     @contextlib.contextmanager
