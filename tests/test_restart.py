@@ -18,13 +18,17 @@ import pytest
 from scenarios.cli import main
 from warp_sph.io import read_checkpoint, read_snapshots, remove_stale_temporaries
 
-# Stefan quick (206 particles, dt = 1e-4 s) to t = 2 s: 20 000 steps, outputs at steps 5000, 10 000 and
-# 20 000, a checkpoint every 2500 steps; the kill comes at a checkpoint between two outputs.
+# Stefan quick (206 particles, conduction, dt = 1e-4 s) to t = 2 s: 20 000 steps, outputs at steps
+# 5000, 10 000 and 20 000, a checkpoint every 2500 steps; the kill comes at a checkpoint between two
+# outputs. The square droplet (400 particles, melt flow with Kahan-summed positions and densities,
+# adaptive dt) to t = 0.2 ms: 1316 steps, 4 outputs, a checkpoint every 100 steps.
 RUN = ["run", "stefan", "--preset", "quick", "--quiet",
        "--set", "numerics.end_time=2.0", "--set", "numerics.output_times=[0.5, 1.0, 2.0]",
        "--set", "numerics.chunk=250", "--set", "numerics.checkpoint_every_steps=2500"]
-KILL_AT_STEP = 7500
-FINAL_STEP = 20000
+DROPLET = ["run", "square-droplet", "--preset", "quick", "--quiet",
+           "--set", "numerics.end_time=2e-4", "--set", "droplet.series_outputs=4", "--set", "droplet.shape_times=[1e-4]",
+           "--set", "numerics.chunk=50", "--set", "numerics.checkpoint_every_steps=100"]
+CASES = {"stefan": (RUN, 7500, 20000), "square-droplet": (DROPLET, 400, 1316)}  # (argv, kill at, last step)
 
 
 def checkpoint_step(folder) -> int:
@@ -64,13 +68,15 @@ def kill_when(proc, folder, condition, timeout=120.0) -> int:
     pytest.fail("no checkpoint in time")
 
 
-def test_sigkill_mid_run_then_resume_is_bit_identical(tmp_path):
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_sigkill_mid_run_then_resume_is_bit_identical(tmp_path, case):
+    argv, kill_at, final = CASES[case]
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "scenarios", *RUN, "--out", str(killed)],
+    proc = subprocess.Popen([sys.executable, "-m", "scenarios", *argv, "--out", str(killed)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    step = kill_when(proc, killed, lambda s: s >= KILL_AT_STEP)
+    step = kill_when(proc, killed, lambda s: s >= kill_at)
     assert proc.returncode == -signal.SIGKILL
-    assert KILL_AT_STEP <= step < FINAL_STEP
+    assert kill_at <= step < final
     # what the kill left is complete: the checkpoint reads, the snapshots before it read
     assert read_checkpoint(killed / "checkpoint.h5").step == step
     written = read_snapshots(killed / "particles.h5")
@@ -82,12 +88,12 @@ def test_sigkill_mid_run_then_resume_is_bit_identical(tmp_path):
     (killed / ".particles.h5.tmp4194301").write_bytes(partial[: len(partial) // 2])
     (killed / ".checkpoint.h5.tmp4194302").write_bytes(b"\x89HDF\r\n\x1a\n")
 
-    assert main([*RUN[:2], "--out", str(killed), "--resume", "--quiet"]) == 0
+    assert main([*argv[:2], "--out", str(killed), "--resume", "--quiet"]) == 0
     assert not list(killed.glob(".*.tmp*"))
     reference = tmp_path / "reference"
-    assert main([*RUN, "--out", str(reference)]) == 0
+    assert main([*argv, "--out", str(reference)]) == 0
     assert_bit_identical(reference, killed)
-    assert read_checkpoint(killed / "checkpoint.h5").step == FINAL_STEP
+    assert read_checkpoint(killed / "checkpoint.h5").step == read_snapshots(reference / "particles.h5")[-1]["step"]
     with h5py.File(killed / "particles.h5", "r") as f:
         assert f.attrs["units"] == "SI"
 
