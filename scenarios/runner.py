@@ -4,8 +4,8 @@ Everything that can be wrong with the input is found before the folder is touche
 configuration is resolved and validated, the device checked, the checkpoint of a resumed run read,
 the simulation built and its initial state passed through the instability guard first.
 
-While running, every file is replaced atomically (``warp_sph.io.atomic``): a kill at any moment
-leaves complete files. A checkpoint is written when the run starts, after every output, and every
+While running, every file is replaced atomically (``warp_sph.io.atomic``; the scenario's figures
+through :func:`write_figures`): a kill at any moment leaves complete files. A checkpoint is written when the run starts, after every output, and every
 ``numerics.checkpoint_every_s`` of wall time or ``numerics.checkpoint_every_steps`` steps (at the
 chunk cadence). The instability guard (``warp_sph.guard``) raises device flags after every
 ``guard.every_steps`` steps (no synchronisation) and the runner reads them after every
@@ -21,6 +21,7 @@ import contextlib
 import itertools
 import json
 import logging
+import os
 import shutil
 import time
 import tomllib
@@ -50,7 +51,7 @@ from warp_sph.runtime import resolve_device
 from .base import Scenario, Simulation, scenario_named
 from .config import ConfigError, dumps, load_toml, resolve
 
-__all__ = ["RunRequest", "SimulationFailed", "execute_run", "prepare_run"]
+__all__ = ["RunRequest", "SimulationFailed", "execute_run", "prepare_run", "write_figures"]
 
 log = logging.getLogger("sph_slm")
 
@@ -82,7 +83,8 @@ class RunRequest:
             raise ConfigError(f"{self.out}: exists and is not a folder")
         if resume:
             saved, self.checkpoint_info = self._saved_config()
-            saved_preset = saved.get("run", {}).get("preset", "default")
+            run = saved.get("run")
+            saved_preset = str(run.get("preset", "default")) if isinstance(run, dict) else "default"
             if preset is not None and preset != saved_preset:
                 raise ConfigError(f"--preset {preset}: this run was made with --preset {saved_preset} "
                                   "(a resumed run keeps its configuration)")
@@ -106,6 +108,9 @@ class RunRequest:
             checkpoint = read_checkpoint(path, arrays=False)
         except ValueError as e:
             raise ConfigError(str(e)) from None
+        missing = [k for k in ("records", "next_output", "energy_start", "wall_time_s") if k not in checkpoint.extra]
+        if missing:
+            raise ConfigError(f"{path}: not a readable checkpoint (no {', '.join(missing)} in its attribute extra)")
         text = checkpoint.config
         source = f"{path} (its configuration)"
         if not text:
@@ -231,6 +236,10 @@ class _Run:
         self.last_checkpoint = (checkpoint.time, checkpoint.step)
         self.last_clean = self.last_checkpoint
         removed = remove_stale_temporaries(self.out, RUN_FILES)
+        for folder in self.out.glob(f"{FIGURES_FOLDER}*"):
+            if folder.is_dir() and folder.name[len(FIGURES_FOLDER):].isdigit():
+                shutil.rmtree(folder)
+                removed.append(folder)
         if removed:
             log.info("removed %d temporary file(s) of an interrupted write", len(removed))
         particles = self.out / "particles.h5"
@@ -276,7 +285,7 @@ class _Run:
         if every <= 0:
             yield
             return
-        inner = solver.step
+        inner, own = solver.step, "step" in vars(solver)
         counter = itertools.count(1)
 
         def step(state):
@@ -288,7 +297,10 @@ class _Run:
         try:
             yield
         finally:
-            del solver.step
+            if own:
+                solver.step = inner
+            else:
+                del solver.step
 
     def progress(self, t: float, step: int) -> None:
         """The solver's callback after each chunk: guard and checkpoint cadences."""
@@ -369,5 +381,43 @@ def execute_run(request: RunRequest, sim: Simulation, quiet: bool = False) -> di
         summary["energy_audit"] = run.records[-1]["energy"]
     summary.update(scenario.summarize(config, run.records, snap))
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-    scenario.figures(config, run.records, out)
+    write_figures(scenario, config, run.records, out)
     return summary
+
+
+FIGURES_FOLDER = ".figures.tmp"
+
+
+def write_figures(scenario: Scenario, config: dict, records: list[dict], out: Path) -> list[str]:
+    """The scenario's figures (and any other file its ``figures`` writes), each moved into ``out``
+    by an atomic rename: drawn in a temporary folder beside the run's files (hard links of them, for
+    the figures to read), fsynced, renamed. Returns the names written."""
+    folder = out / f"{FIGURES_FOLDER}{os.getpid()}"
+    shutil.rmtree(folder, ignore_errors=True)
+    folder.mkdir()
+    try:
+        inputs = set()
+        for name in RUN_FILES:
+            if (out / name).is_file():
+                try:
+                    os.link(out / name, folder / name)
+                except OSError:
+                    shutil.copyfile(out / name, folder / name)
+                inputs.add(name)
+        scenario.figures(config, records, folder)
+        written = []
+        for path in sorted(folder.iterdir()):
+            if path.name in inputs or not path.is_file():
+                continue
+            with open(path, "rb+") as f:
+                os.fsync(f.fileno())
+            os.replace(path, out / path.name)
+            written.append(path.name)
+        dir_fd = os.open(out, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+        return written
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
