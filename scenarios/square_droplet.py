@@ -58,7 +58,8 @@ def circularity(position: np.ndarray, dim: int, dx: float) -> dict[str, float]:
     outer = np.zeros(bins)
     np.maximum.at(outer, index, r)
     outer = outer[outer > 0.0]
-    return {"circularity": float((outer.max() - outer.min()) / outer.mean()), "surface_radius_m": float(outer.mean())}
+    return {"circularity": float((outer.max() - outer.min()) / outer.mean()),
+            "surface_radius_m": float(outer.mean())}
 
 
 def material_of(table: dict) -> Material:
@@ -162,9 +163,10 @@ class SquareDropletScenario(Scenario):
             "equivalent_radius_m": last["equivalent_radius_m"],
             "circularity": last["circularity"],
             "max_speed_m_s": last["max_speed_m_s"],
-            "max_speed_over_capillary_velocity": last["max_speed_m_s"] * mu / last["sigma_N_m"] if mu > 0 else None,
+            "max_speed_over_capillary_velocity": last["max_speed_m_s"] * mu / last["sigma_N_m"],
             "mass_change_rel": max(abs(r["mass_kg"] / records[0]["mass_kg"] - 1.0) for r in records),
-            "momentum_rel": max(r["momentum_kg_m_s"] / max(r["momentum_scale_kg_m_s"], 1e-300) for r in records),
+            "momentum_rel": max(r["momentum_kg_m_s"] / max(r["momentum_scale_kg_m_s"], 1e-300)
+                                for r in records),
             "detached_particles": max(r["detached_particles"] for r in records),
             "neighbor_overflow": max(r["neighbor_overflow"] for r in records),
             "moved_beyond_skin": max(r["moved_beyond_skin"] for r in records),
@@ -189,7 +191,9 @@ class SquareDropletScenario(Scenario):
                                  layout="constrained")
         for ax, snap in zip(axes[0], chosen):
             x = snap["position"] * 1e3
-            keep = np.ones(len(x), dtype=bool) if dim == 2 else np.abs(x[:, 2] - x[:, 2].mean()) < 0.5 * dx * 1e3
+            keep = np.ones(len(x), dtype=bool)
+            if dim == 3:
+                keep = np.abs(x[:, 2] - x[:, 2].mean()) < 0.5 * dx * 1e3
             art = ax.scatter(x[keep, 0], x[keep, 1], c=snap["pressure"][keep], s=6 if dim == 2 else 10,
                              cmap="viridis", vmin=vmin, vmax=vmax, linewidths=0)
             ax.set_aspect("equal")

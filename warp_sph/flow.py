@@ -17,7 +17,14 @@ import warp as wp
 
 from .surface_tension import ConstantSurfaceTension, LinearSurfaceTension, SahooSurfaceTension
 
-__all__ = ["CurvatureNormalisation", "FlowOptions", "FlowParams", "SurfaceTensionModel", "surface_tension_from"]
+__all__ = [
+    "CurvatureNormalisation",
+    "FlowOptions",
+    "FlowParams",
+    "SurfaceDelta",
+    "SurfaceTensionModel",
+    "surface_tension_from",
+]
 
 SurfaceTensionModel = ConstantSurfaceTension | LinearSurfaceTension | SahooSurfaceTension
 
@@ -36,17 +43,36 @@ class CurvatureNormalisation(enum.IntEnum):
     MOMENT = 1
 
 
+class SurfaceDelta(enum.IntEnum):
+    """How the surface delta δ_i = |∇C_i|/s that spreads the surface force is normalised.
+
+    * ``LATTICE``: one constant s, Σ_k |∇C_k| d0 across a flat surface of the initial lattice
+      (``equations.marker.surface_delta_normalisation``; SPEC.md section 2).
+    * ``LOCAL``: s_i = Σ_j V_j |∇C_j| w(|r_ij - n_i (n_i · r_ij)|) over the moving surface particles
+      j, w the cubic spline of dimension d - 1: Σ δ V over a patch of surface is then its area
+      whatever the spacing of the surface particles, which a relaxed free surface packs closer than
+      the lattice (by 15 % on the square droplet, which makes the lattice normalisation 2 % high).
+    """
+
+    LATTICE = 0
+    LOCAL = 1
+
+
 @wp.struct
 class FlowParams:
-    """Device constants of the flow: c_z² [m²/s²], gravity [m/s²], the viscous operator's lattice
-    normalisation (dimensionless), the surface delta's normalisation 1/s [dimensionless], the
-    curvature normalisation (``CurvatureNormalisation``), the spatial dimension and the neighbour
-    skin [m]."""
+    """Device constants of the flow: c_z² [m²/s²], gravity [m/s²], the lattice normalisations of the
+    pressure gradient and of the viscous operator (dimensionless), the surface delta's variant
+    (``SurfaceDelta``) with its constant 1/s (dimensionless) and the normalisation σ_(d-1)/h^(d-1)
+    [1/m^(d-1)] of its surface kernel (divided by that kernel's lattice sum), the curvature
+    normalisation (``CurvatureNormalisation``), the spatial dimension and the neighbour skin [m]."""
 
     sound_speed2: float
     gravity: wp.vec3
+    pressure_scale: float
     viscous_scale: float
+    delta: int
     delta_scale: float
+    surface_norm: float
     curvature: int
     dim: float
     skin: float
@@ -61,9 +87,14 @@ class FlowOptions:
         gravity: acceleration of gravity [m/s²], 3 components; None takes ``Model.gravity``.
         surface_tension: σ(T) model, or None for no surface force.
         curvature: normalisation of the curvature and surface temperature gradient sums.
-        surface_delta: the normalisation s of the surface delta δ = |∇C|/s (dimensionless); None
+        delta: normalisation of the surface delta (``SurfaceDelta``).
+        surface_delta: for ``SurfaceDelta.LATTICE``, the constant s of δ = |∇C|/s (dimensionless); None
             computes it on the initial lattice (``equations.marker.surface_delta_normalisation``), where
             Σ δ dn across a flat free surface is then exactly 1.
+        pressure_lattice_scale: divide the pressure gradient by the lattice moment of the kernel
+            gradient, -Σ_j V_j x_ij ∂W_ij/∂x_i (1.0067 in 2D, 1.0101 in 3D at h = 1.5 d0), so that a
+            linear pressure (hydrostatics) is exact on the initial lattice; a constant factor, so the
+            pair forces stay antisymmetric.
         viscous_lattice_scale: divide the Morris viscosity (and its dissipation) by the lattice moment
             of the Brookshaw operator, as the conduction does (exact for quadratic velocity fields on
             the initial lattice).
@@ -77,7 +108,9 @@ class FlowOptions:
     gravity: tuple[float, float, float] | None = None
     surface_tension: SurfaceTensionModel | None = None
     curvature: CurvatureNormalisation = CurvatureNormalisation.SEED
+    delta: SurfaceDelta = SurfaceDelta.LOCAL
     surface_delta: float | None = None
+    pressure_lattice_scale: bool = True
     viscous_lattice_scale: bool = True
     viscous_dissipation: bool = True
     neighbor_skin: float = 0.1
@@ -90,7 +123,8 @@ class FlowOptions:
         if self.surface_delta is not None and not self.surface_delta > 0.0:
             raise ValueError(f"flow.surface_delta: must be positive, got {self.surface_delta}")
         if not (0.0 <= self.neighbor_skin <= 1.0):
-            raise ValueError(f"flow.neighbor_skin: must be in [0, 1] (a fraction of h), got {self.neighbor_skin}")
+            raise ValueError(f"flow.neighbor_skin: must be in [0, 1] (a fraction of h), got "
+                             f"{self.neighbor_skin}")
 
     @classmethod
     def from_table(cls, table: dict, reference_temperature: float) -> FlowOptions:
@@ -99,11 +133,12 @@ class FlowOptions:
         Keys: ``sound_speed`` [m/s], ``gravity`` [m/s², 3 numbers], ``surface_tension`` (``"none"``,
         ``"constant"``, ``"linear"`` or ``"sahoo"``), ``sigma`` [N/m], ``dsigma_dT`` [N/(m K)] (the
         linear slope; for Sahoo the -A of its linear part), ``sigma_reference_temperature`` [K],
-        ``curvature`` (``"seed"`` or ``"moment"``), ``viscous_dissipation`` (bool). Keys not given
+        ``curvature`` (``"seed"`` or ``"moment"``), ``delta`` (``"local"`` or ``"lattice"``),
+        ``viscous_dissipation`` (bool), ``neighbor_skin`` (a fraction of h). Keys not given
         take the defaults of this class; ``reference_temperature`` [K] is the default T0 of σ(T).
         """
         known = {"sound_speed", "gravity", "surface_tension", "sigma", "dsigma_dT",
-                 "sigma_reference_temperature", "curvature", "viscous_dissipation", "neighbor_skin"}
+                 "sigma_reference_temperature", "curvature", "delta", "viscous_dissipation", "neighbor_skin"}
         unknown = sorted(set(table) - known)
         if unknown:
             raise ValueError(f"flow.{unknown[0]}: unknown key")
@@ -112,12 +147,16 @@ class FlowOptions:
         curvature = str(table.get("curvature", "seed")).upper()
         if curvature not in CurvatureNormalisation.__members__:
             raise ValueError(f"flow.curvature: {table['curvature']!r} is not one of 'seed', 'moment'")
+        delta = str(table.get("delta", "local")).upper()
+        if delta not in SurfaceDelta.__members__:
+            raise ValueError(f"flow.delta: {table['delta']!r} is not one of 'local', 'lattice'")
         gravity = table.get("gravity")
         return cls(
             sound_speed=float(table["sound_speed"]),
             gravity=None if gravity is None else tuple(float(g) for g in gravity),
             surface_tension=surface_tension_from(table, reference_temperature),
             curvature=CurvatureNormalisation[curvature],
+            delta=SurfaceDelta[delta],
             viscous_dissipation=bool(table.get("viscous_dissipation", True)),
             neighbor_skin=float(table.get("neighbor_skin", 0.1)),
         )

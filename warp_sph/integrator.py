@@ -1,10 +1,14 @@
-"""Leapfrog for the melt (SPEC.md section 3), knowing no physics: it takes the accelerations and the
-density rates of the current positions and the device step dt.
+"""Leapfrog for the melt (SPEC.md section 3), knowing no physics: it takes the accelerations, the
+density rates and the device step dt.
 
-    u^{n+1/2} = u^{n-1/2} + dt a^n,    r^{n+1} = r^n + dt u^{n+1/2},    ρ^{n+1} = ρ^n + dt (dρ/dt)^n
+    kick    u^{n+1/2} = u^{n-1/2} + dt a^n                 a^n from r^n, ρ^n (and u^{n-1/2} in viscosity)
+    drift   r^{n+1} = r^n + dt u^{n+1/2},   ρ^{n+1} = ρ^n + dt (dρ/dt)^{n+1/2}
 
-The staggered (kick then drift) form: the stored velocity is the half-step one, one force
-evaluation per step, symplectic and second order for the pressure forces, and pairwise
+The continuity rate between the two is evaluated with the kicked velocities u^{n+1/2}, so that
+pressure and density are updated alternately, as positions and velocities are: the acoustic pair
+(ρ, u) is then integrated symplectically (stable up to the acoustic limit of the time step), whereas
+a density rate from the old velocities makes it a forward Euler step for sound waves, which grows
+at every step and blows up a weakly viscous melt. One force evaluation per step; pairwise
 antisymmetric forces change the total momentum only by round-off. Positions and densities are
 summed with Kahan compensation: near rest a step's displacement (u dt ≈ 1e-12 m at 1e-4 m/s and
 dt = 2e-8 s) is below the float32 spacing of a coordinate of 1e-4 m (7e-12 m) and would otherwise
@@ -18,32 +22,43 @@ import warp as wp
 
 from .equations.phase import moves
 
-__all__ = ["leapfrog"]
+__all__ = ["drift", "kick"]
 
 
 @wp.kernel
-def leapfrog(
+def kick(
     flags: wp.array(dtype=wp.int32),
     phase: wp.array(dtype=wp.int8),
     acceleration: wp.array(dtype=wp.vec3),
+    dt: wp.array(dtype=wp.float64),
+    velocity: wp.array(dtype=wp.vec3),
+):
+    """u += dt a [m/s] for every moving particle, dt = ``dt[0]`` [s]."""
+    i = wp.tid()
+    if moves(flags[i], phase[i]):
+        velocity[i] = velocity[i] + float(dt[0]) * acceleration[i]
+
+
+@wp.kernel
+def drift(
+    flags: wp.array(dtype=wp.int32),
+    phase: wp.array(dtype=wp.int8),
+    velocity: wp.array(dtype=wp.vec3),
     density_rate: wp.array(dtype=wp.float32),
     dt: wp.array(dtype=wp.float64),
     half_skin: float,
-    velocity: wp.array(dtype=wp.vec3),
     position: wp.array(dtype=wp.vec3),
     position_carry: wp.array(dtype=wp.vec3),
     density: wp.array(dtype=wp.float32),
     density_carry: wp.array(dtype=wp.float32),
     moved: wp.array(dtype=wp.int32),
 ):
-    """Kick, drift and compress every moving particle by the step ``dt[0]`` [s]."""
+    """r += dt u [m], ρ += dt dρ/dt [kg/m³] (compensated) for every moving particle."""
     i = wp.tid()
     if not moves(flags[i], phase[i]):
         return
     h = float(dt[0])
-    u = velocity[i] + h * acceleration[i]
-    velocity[i] = u
-    step = h * u
+    step = h * velocity[i]
     if wp.length(step) > half_skin:
         wp.atomic_max(moved, 0, 1)
     x = position[i]

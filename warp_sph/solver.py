@@ -2,7 +2,8 @@
 
 With the flow on (a :class:`warp_sph.FlowOptions`), a step is the seed's operator splitting:
 
-    neighbours → marker → pressure → forces → continuity → dt → leapfrog (melt) → heat → phase → clock
+    neighbours → marker → pressure → forces → dt → leapfrog (melt: kick, continuity, drift) → heat
+    → phase → clock
 
 and without it the conduction-only model: neighbours and marker once, heat rates, dt, temperature
 update, clock. Every launcher reads the step size from the device clock, so a step never
@@ -21,13 +22,13 @@ from .equations.continuity import continuity
 from .equations.dissipation import viscous_heating
 from .equations.heat import advance_temperature, conduction
 from .equations.marker import SURFACE_THRESHOLD, surface_delta_normalisation, surface_marker
-from .equations.momentum import momentum
+from .equations.momentum import gradient_lattice_moment, momentum
 from .equations.phase import hold_still, phase_from_temperature
 from .equations.state_equation import equation_of_state
-from .equations.surface import surface_force
+from .equations.surface import surface_delta_density, surface_force, surface_kernel_norm
 from .equations.wall import wall_pressure_velocity
-from .flow import FlowOptions, FlowParams
-from .integrator import leapfrog
+from .flow import FlowOptions, FlowParams, SurfaceDelta
+from .integrator import drift, kick
 from .model import Model
 from .neighbors import NeighborList, default_max_neighbors
 from .smoothing import laplacian_lattice_moment
@@ -115,13 +116,18 @@ class Solver:
         p.sound_speed2 = float(flow.sound_speed) ** 2
         p.gravity = wp.vec3(*(flow.gravity if flow.gravity is not None else m.gravity))
         h_over_dx = m.h / m.dx
-        p.viscous_scale = 1.0 / laplacian_lattice_moment(m.dim, h_over_dx) if flow.viscous_lattice_scale else 1.0
+        lattice = flow.viscous_lattice_scale
+        p.viscous_scale = 1.0 / laplacian_lattice_moment(m.dim, h_over_dx) if lattice else 1.0
+        lattice = flow.pressure_lattice_scale
+        p.pressure_scale = 1.0 / gradient_lattice_moment(m.dim, h_over_dx) if lattice else 1.0
         if flow.surface_delta is not None:
             p.delta_scale = 1.0 / float(flow.surface_delta)
         elif m.dim >= 2:
             p.delta_scale = 1.0 / surface_delta_normalisation(m.dim, h_over_dx, SURFACE_THRESHOLD)
         else:
             p.delta_scale = 0.0
+        p.delta = int(flow.delta)
+        p.surface_norm = surface_kernel_norm(m.dim, m.h, m.dx) if m.dim >= 2 else 0.0
         p.curvature = int(flow.curvature)
         p.dim = float(m.dim)
         p.skin = float(flow.neighbor_skin * m.h)
@@ -132,6 +138,7 @@ class Solver:
         self.position_carry = wp.zeros(n, dtype=wp.vec3, device=device)
         self.density_carry = wp.zeros(n, dtype=wp.float32, device=device)
         self.curvature = wp.zeros(n, dtype=wp.float32, device=device)
+        self.delta_density = wp.zeros(n, dtype=wp.float32, device=device)
         self.moved_too_far = wp.zeros(1, dtype=wp.int32, device=device)
 
     def _time_step_params(self) -> TimeStepParams:
@@ -191,15 +198,21 @@ class Solver:
              state.density, state.pressure, m.mass, *self._pairs(), self.acceleration],
         )
         if self.flow.surface_tension is not None:
+            if self.flow.delta == SurfaceDelta.LOCAL:
+                self._launch(
+                    surface_delta_density,
+                    [self.kernel, fp, m.flags, state.phase, state.surface, state.position, state.density,
+                     m.mass, state.color_gradient, *self._pairs(), self.delta_density],
+                )
             self._launch(
                 surface_force,
                 [self.kernel, fp, self.surface_tension, m.flags, state.phase, state.surface, state.position,
-                 state.density, m.mass, state.temperature, state.color, state.color_gradient, *self._pairs(),
-                 self.acceleration, self.curvature],
+                 state.density, m.mass, state.temperature, state.color, state.color_gradient,
+                 self.delta_density, *self._pairs(), self.acceleration, self.curvature],
             )
 
     def continuity(self, state: State) -> None:
-        """dρ/dt of the melt."""
+        """dρ/dt of the melt, from the current velocities."""
         self._launch(
             continuity,
             [self.kernel, self.model.flags, state.phase, state.position, state.velocity, state.density,
@@ -207,12 +220,15 @@ class Solver:
         )
 
     def leapfrog(self, state: State) -> None:
-        """Velocity, position and density of the melt by the step just chosen."""
+        """Leapfrog of the melt by the step just chosen: kick the velocities, evaluate the continuity
+        equation with them, drift the positions and densities (``integrator``)."""
+        m = self.model
+        self._launch(kick, [m.flags, state.phase, self.acceleration, state.dt, state.velocity])
+        self.continuity(state)
         self._launch(
-            leapfrog,
-            [self.model.flags, state.phase, self.acceleration, self.density_rate, state.dt,
-             0.5 * self.flow_params.skin, state.velocity, state.position, self.position_carry, state.density,
-             self.density_carry, self.moved_too_far],
+            drift,
+            [m.flags, state.phase, state.velocity, self.density_rate, state.dt, 0.5 * self.flow_params.skin,
+             state.position, self.position_carry, state.density, self.density_carry, self.moved_too_far],
         )
 
     def heat_rates(self, state: State) -> None:
@@ -254,9 +270,9 @@ class Solver:
         """Explicit temperature update of every particle, peak temperature and phase."""
         self._launch(
             advance_temperature,
-            [self.material, self.model.flags, self.model.mass, self.heat_rate, self.source_rate, self.loss_rate,
-             state.dt, state.temperature, state.temperature_carry, state.peak_temperature, state.phase,
-             state.energy_in, state.energy_out],
+            [self.material, self.model.flags, self.model.mass, self.heat_rate, self.source_rate,
+             self.loss_rate, state.dt, state.temperature, state.temperature_carry, state.peak_temperature,
+             state.phase, state.energy_in, state.energy_out],
         )
 
     def update_phase(self, state: State) -> None:
@@ -282,7 +298,6 @@ class Solver:
         self.surface_marker(state)
         self.pressure(state)
         self.forces(state)
-        self.continuity(state)
         self.choose_dt(state)
         self.leapfrog(state)
         self.heat_rates(state)

@@ -55,5 +55,6 @@ def viscous_heating(
         if r < kp.support:
             uij = ui - viscous_velocity[j]
             grad = cubic_grad(d, r, kp.inv_h, kp.norm)
-            acc += mass[j] * mu_sum / (rho_i * density[j]) * wp.dot(uij, uij) * wp.dot(d, grad) / (r * r + kp.eta2)
+            pair = mass[j] * mu_sum / (rho_i * density[j]) * wp.dot(d, grad) / (r * r + kp.eta2)
+            acc += pair * wp.dot(uij, uij)
     heat_rate[i] = heat_rate[i] - 0.5 * fp.viscous_scale * acc

@@ -5,7 +5,10 @@
                 + g                                                                     gravity
 
 [m/s²]. The pressure term is the symmetric form of Monaghan (1992), Annu. Rev. Astron. Astrophys.
-30, 543; with no particles outside a free surface it takes the outside pressure as zero. The
+30, 543; with no particles outside a free surface it takes the outside pressure as zero. It is
+divided by the lattice moment G = -Σ_j V_j x_ij ∂W_ij/∂x_i of the kernel gradient
+(``gradient_lattice_moment``; 1.0067 in 2D, 1.0101 in 3D at h = 1.5 d0) when
+``FlowParams.pressure_scale`` = 1/G: the hydrostatic pressure is otherwise 0.7 % (1 %) short. The
 viscous term is Morris, Fox and Zhu (1997), J. Comput. Phys. 136, 214, eq. (8), with η = 0.1 h; for
 equal densities and one μ it is the seed's (μ_i/ρ_i) Σ_j m_j 4/(ρ_i + ρ_j) (...) and unlike it the
 pair forces m_i a_ij are antisymmetric, so momentum is conserved to round-off. M is the lattice
@@ -16,16 +19,27 @@ and ghost velocity; non-moving particles get zero acceleration.
 
 from __future__ import annotations
 
+import numpy as np
 import warp as wp
 
 from ..flow import FlowParams
 from ..materials import MaterialParams
 from ..model import KernelParams
 from ..neighbors import minimum_image
-from ..smoothing import cubic_grad
+from ..smoothing import cubic_dwdr_numpy, cubic_grad
 from .phase import moves
 
-__all__ = ["momentum", "morris_pair", "pressure_pair"]
+__all__ = ["gradient_lattice_moment", "momentum", "morris_pair", "pressure_pair"]
+
+
+def gradient_lattice_moment(dim: int, h_over_dx: float) -> float:
+    """G = -Σ_j V_j x_ij ∂W_ij/∂x_i over a simple cubic lattice (dimensionless; 1 for the continuum)."""
+    reach = int(np.ceil(2.0 * h_over_dx)) + 1
+    g = np.arange(-reach, reach + 1, dtype=np.float64)
+    points = np.stack(np.meshgrid(*([g] * dim), indexing="ij"), axis=-1).reshape(-1, dim)
+    r = np.linalg.norm(points, axis=1)
+    keep = r > 0.0
+    return float(-np.sum(points[keep, 0] ** 2 * cubic_dwdr_numpy(r[keep], h_over_dx, dim) / r[keep]))
 
 
 @wp.func
@@ -80,4 +94,4 @@ def momentum(
             rho_j = density[j]
             a_p += pressure_pair(mass[j], pi, pressure[j], rho_i, rho_j, grad)
             a_v += morris_pair(mass[j], mu_sum, rho_i, rho_j, ui - viscous_velocity[j], d, r, grad, kp.eta2)
-    acceleration[i] = a_p + fp.viscous_scale * a_v + fp.gravity
+    acceleration[i] = fp.pressure_scale * a_p + fp.viscous_scale * a_v + fp.gravity

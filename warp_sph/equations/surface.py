@@ -19,21 +19,78 @@ surface is about 0.5, not 1 as for a two-phase colour function, and only the out
 is flagged (SPEC.md). ``equations.marker.surface_delta_normalisation`` gives s = Σ_flagged |∇C_k| d0
 over the rows of a flat lattice half-space (0.410 in 2D, 0.418 in 3D at h = 1.5 d0), the same
 normalisation as the surface heat losses', so that the force per unit area integrated across a flat
-surface is exactly σκ and the Laplace pressure is not 2.4 times too small.
+surface is exactly σκ and the Laplace pressure is not 2.4 times too small. That holds for the
+spacing of the initial lattice; ``SurfaceDelta.LOCAL`` (``flow.SurfaceDelta``) instead normalises by
+the local surface density of |∇C| V, s_i = Σ_j V_j |∇C_j| w(r_ij,t) over the moving surface
+particles (r_ij,t the tangential part of r_ij, w the cubic spline in d - 1 dimensions), computed by
+:func:`surface_delta_density`, so that Σ δ V over a patch of surface is its area for any spacing.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import warp as wp
 
 from ..flow import FlowParams
 from ..model import KernelParams
 from ..neighbors import minimum_image
-from ..smoothing import cubic_grad, cubic_w
+from ..smoothing import cubic_grad, cubic_w, cubic_w_numpy, kernel_normalisation
 from ..surface_tension import SurfaceTensionParams, surface_tension, surface_tension_slope
 from .phase import moves
 
-__all__ = ["surface_force"]
+__all__ = ["surface_delta_density", "surface_force", "surface_kernel_norm"]
+
+
+def surface_kernel_norm(dim: int, h: float, dx: float) -> float:
+    """σ_(d-1)/h^(d-1) [1/m^(d-1)] of the surface kernel, divided by its sum over a (d-1)-dimensional
+    lattice of spacing dx (1.004 for a line at h = 1.5 dx), so that a flat lattice surface has a
+    surface density of exactly 1/dx^(d-1)."""
+    if dim not in (2, 3):
+        raise ValueError(f"surface tension needs dim 2 or 3, got {dim}")
+    reach = int(np.ceil(2.0 * h / dx)) + 1
+    t = np.arange(-reach, reach + 1, dtype=np.float64)
+    points = t[:, None] if dim == 2 else np.stack(np.meshgrid(t, t, indexing="ij"), -1).reshape(-1, 2)
+    lattice_sum = float(np.sum(cubic_w_numpy(np.linalg.norm(points, axis=1), h / dx, dim - 1)))
+    return kernel_normalisation(dim - 1, h) / lattice_sum
+
+
+@wp.kernel
+def surface_delta_density(
+    kp: KernelParams,
+    fp: FlowParams,
+    flags: wp.array(dtype=wp.int32),
+    phase: wp.array(dtype=wp.int8),
+    surface: wp.array(dtype=wp.int8),
+    x: wp.array(dtype=wp.vec3),
+    density: wp.array(dtype=wp.float32),
+    mass: wp.array(dtype=wp.float32),
+    color_gradient: wp.array(dtype=wp.vec3),
+    nbr_count: wp.array(dtype=wp.int32),
+    nbr_index: wp.array2d(dtype=wp.int32),
+    delta_density: wp.array(dtype=wp.float32),
+):
+    """Write s_i = Σ_j V_j |∇C_j| w(r_ij,t) (dimensionless; self term included) of every moving
+    surface particle, 0 elsewhere."""
+    i = wp.tid()
+    delta_density[i] = 0.0
+    if not moves(flags[i], phase[i]) or surface[i] == wp.int8(0):
+        return
+    gi = color_gradient[i]
+    gl = wp.length(gi)
+    if gl <= 0.0:
+        return
+    ni = gi / gl
+    xi = x[i]
+    acc = mass[i] / density[i] * gl * cubic_w(0.0, kp.inv_h, fp.surface_norm)
+    for k in range(nbr_count[i]):
+        j = nbr_index[k, i]
+        if surface[j] != wp.int8(0) and moves(flags[j], phase[j]):
+            d = minimum_image(xi - x[j], kp.period)
+            if wp.length(d) < kp.support:
+                tangential = wp.length(d - ni * wp.dot(ni, d))
+                acc += mass[j] / density[j] * wp.length(color_gradient[j]) * cubic_w(tangential, kp.inv_h,
+                                                                                      fp.surface_norm)
+    delta_density[i] = acc
 
 
 @wp.kernel
@@ -50,6 +107,7 @@ def surface_force(
     temperature: wp.array(dtype=wp.float32),
     color: wp.array(dtype=wp.float32),
     color_gradient: wp.array(dtype=wp.vec3),
+    delta_density: wp.array(dtype=wp.float32),
     nbr_count: wp.array(dtype=wp.int32),
     nbr_index: wp.array2d(dtype=wp.int32),
     acceleration: wp.array(dtype=wp.vec3),
@@ -83,7 +141,7 @@ def surface_force(
             moment = -vj * wp.outer(d, grad)
             grad_t += vj * (temperature[j] - ti) * grad
             m_all += moment
-            if surface[j] != wp.int8(0):
+            if surface[j] != wp.int8(0) and moves(flags[j], phase[j]):
                 gj = color_gradient[j]
                 lj = wp.length(gj)
                 if lj > 0.0:
@@ -101,6 +159,9 @@ def surface_force(
     sigma = surface_tension(st, ti)
     slope = surface_tension_slope(st, ti)
     tangential_grad = grad_t - ni * wp.dot(ni, grad_t)
-    force = (sigma * kappa * ni + slope * tangential_grad) * (gl * fp.delta_scale)
+    delta = gl * fp.delta_scale
+    if fp.delta == 1:
+        delta = gl / delta_density[i]
+    force = (sigma * kappa * ni + slope * tangential_grad) * delta
     acceleration[i] = acceleration[i] + force / density[i]
     curvature[i] = kappa

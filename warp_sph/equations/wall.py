@@ -7,10 +7,12 @@ moving particles f around it, a pressure and a ghost velocity (their eqs. 22 and
     ũ_w = -Σ_f u_f W_wf / Σ_f W_wf                                   [m/s]
 
 r_wf = r_w - r_f. The pressure holds the melt against gravity without a gap (hydrostatics to
-second order), and the ghost velocity, used only in the viscous term, places the no-slip condition
-midway between the last melt and the first wall particle. A wall particle without moving neighbours
-gets p = 0 and ũ = 0. For moving particles the ghost velocity is the velocity itself, so that the
-viscous kernels read one array.
+second order); it is clipped at zero, since for wall particles above a free surface (a wall
+sticking out of the melt) the hydrostatic extrapolation is a suction that pulls the melt up the
+wall (as in Adami et al.'s free-surface cases). The ghost velocity, used only in the viscous term,
+places the no-slip condition midway between the last melt and the first wall particle. A wall
+particle without moving neighbours gets p = 0 and ũ = 0. For moving particles the ghost velocity is
+the velocity itself, so that the viscous kernels read one array.
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ def wall_pressure_velocity(
                 head += density[j] * w * d
                 u_sum += velocity[j] * w
     if weight > 0.0:
-        pressure[i] = (p_sum + wp.dot(fp.gravity, head)) / weight
+        pressure[i] = wp.max((p_sum + wp.dot(fp.gravity, head)) / weight, 0.0)
         viscous_velocity[i] = -u_sum / weight
     else:
         pressure[i] = 0.0

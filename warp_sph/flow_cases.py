@@ -1,0 +1,325 @@
+"""Verification cases of the melt flow with closed-form answers (the tests and
+``benchmarks/verify_flow.py`` run them at different sizes).
+
+* :func:`static_droplet`: a disc (ball) of liquid at rest without gravity holds the Laplace excess
+  pressure σ/R (2σ/R); its spurious velocities are measured against the capillary velocity σ/μ.
+* :func:`hydrostatic_column`: a liquid column of height H on a solid floor, periodic sideways:
+  p = ρ g H (1 - z/H), at rest.
+* :func:`marangoni_layer`: a thin layer of depth d on a no-slip floor between closed ends, its
+  temperature held linear along it: the surface shear τ = (dσ/dT)(dT/dx) drives the lubrication
+  flow u(z) = τ z (3z/d - 2)/(4μ), surface speed τ d/(4μ), from hot to cold when dσ/dT < 0.
+
+Each builder returns a :class:`FlowCase` (model, state, solver and the case's constants); each
+``*_figures`` function measures a state against the closed form. Parameters are SI.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import warp as wp
+
+from .flow import CurvatureNormalisation, FlowOptions, SurfaceDelta
+from .geometry import lattice
+from .materials import Material, MaterialParams, heat_capacity
+from .model import FLAG_FIXED, Model
+from .shapes import ball_of_shells, disc_of_rings
+from .solver import Solver, SolverOptions
+from .state import State
+from .surface_tension import ConstantSurfaceTension, LinearSurfaceTension
+
+__all__ = [
+    "FlowCase",
+    "HeldTemperature",
+    "column_figures",
+    "droplet_figures",
+    "hydrostatic_column",
+    "isothermal_liquid",
+    "marangoni_figures",
+    "marangoni_layer",
+    "static_droplet",
+]
+
+
+@dataclasses.dataclass
+class FlowCase:
+    """A built case: the solver's objects and the constants its figures need (``info``)."""
+
+    model: Model
+    state: State
+    solver: Solver
+    info: dict
+
+    def run(self, end_time: float) -> None:
+        """Advance to ``end_time`` [s]."""
+        self.solver.advance(self.state, end_time)
+
+
+@wp.kernel
+def _hold_temperature(
+    mat: MaterialParams,
+    hot: float,
+    slope: float,
+    period: float,
+    x: wp.array(dtype=wp.vec3),
+    temperature: wp.array(dtype=wp.float32),
+    dt: wp.array(dtype=wp.float64),
+    source_rate: wp.array(dtype=wp.float32),
+):
+    i = wp.tid()
+    h = float(dt[0])
+    if h > 0.0:
+        t = temperature[i]
+        xi = x[i][0]
+        folded = xi - period * wp.round(xi / period)
+        target = hot - slope * wp.abs(folded)
+        source_rate[i] = source_rate[i] + heat_capacity(mat, t) * (target - t) / h
+
+
+@dataclasses.dataclass
+class HeldTemperature:
+    """A heat source holding T = T_hot - G |x'| [K] where the particles are now (an Eulerian field,
+    whatever the flow carries), x' = x folded into [-P/2, P/2]: hot at x = 0, cold at x = ±P/2,
+    |dT/dx| = G [K/m] in between. The rate Cp (T_target - T)/dt [W/kg] is exact for a constant Cp
+    when conduction is negligible."""
+
+    material: MaterialParams
+    hot: float
+    slope: float
+    period: float
+
+    def temperature_at(self, x: np.ndarray) -> np.ndarray:
+        folded = x - self.period * np.round(x / self.period)
+        return self.hot - self.slope * np.abs(folded)
+
+    def add_heating(self, state: State, source_rate, loss_rate) -> None:
+        wp.launch(_hold_temperature, dim=source_rate.shape[0], device=source_rate.device,
+                  inputs=[self.material, float(self.hot), float(self.slope), float(self.period),
+                          state.position, state.temperature, state.dt, source_rate])
+
+
+def isothermal_liquid(density: float, viscosity: float, temperature: float = 298.0) -> Material:
+    """A liquid well above its liquidus at ``temperature`` [K], with thermal constants that keep the
+    conduction step far from limiting the time step (water-like Cp and χ)."""
+    return Material(
+        rest_density=density, cp_solid=4180.0, cp_liquid=4180.0, latent_heat=0.0,
+        solidus=0.5 * temperature, liquidus=0.6 * temperature, chi_solid=0.6, chi_liquid=0.6,
+        viscosity=viscosity, reference_temperature=temperature,
+    )
+
+
+def static_droplet(
+    dim: int,
+    radius_over_dx: int,
+    dx: float = 4.0e-6,
+    density: float = 1000.0,
+    viscosity: float = 0.185,
+    sound_speed: float = 3.0,
+    sigma: float = 0.0028,
+    curvature: CurvatureNormalisation = CurvatureNormalisation.MOMENT,
+    delta: SurfaceDelta = SurfaceDelta.LOCAL,
+    chunk: int = 500,
+    device: str = "cpu",
+) -> FlowCase:
+    """A disc (dim 2) or ball (dim 3) of R = ``radius_over_dx`` dx at rest, concentric packing
+    (``shapes``). Defaults: the seed's square-droplet liquid (SPEC.md 4.2) and spacing."""
+    make = disc_of_rings if dim == 2 else ball_of_shells
+    positions, volumes = make(radius_over_dx * dx, dx)
+    n = positions.shape[0]
+    material = isothermal_liquid(density, viscosity)
+    model = Model.build(dim=dim, dx=dx, h_over_dx=1.5, material=material, positions=positions,
+                        mass=density * volumes, flags=np.zeros(n, dtype=np.int32), device=device)
+    state = State.from_numpy(device, position=positions, density=np.full(n, density),
+                             temperature=np.full(n, material.reference_temperature))
+    flow = FlowOptions(sound_speed=sound_speed, surface_tension=ConstantSurfaceTension(sigma),
+                       curvature=curvature, delta=delta)
+    solver = Solver(model, SolverOptions(chunk=chunk), flow=flow)
+    radius = radius_over_dx * dx
+    info = {"radius": radius, "sigma": sigma, "viscosity": viscosity,
+            "theory": (dim - 1) * sigma / radius, "dim": dim}
+    return FlowCase(model, state, solver, info)
+
+
+def droplet_figures(case: FlowCase) -> dict:
+    """Pressure inside (mean within R/2 of the centre of mass) against (d-1)σ/R, and the largest
+    speed against σ/μ."""
+    host = case.state.to_numpy()
+    mass = case.model.mass.numpy().astype(np.float64)
+    x = host["position"].astype(np.float64)
+    centre = np.sum(mass[:, None] * x, axis=0) / mass.sum()
+    inside = np.linalg.norm(x - centre, axis=1) < 0.5 * case.info["radius"]
+    pressure = float(np.mean(host["pressure"][inside]))
+    speed = float(np.max(np.linalg.norm(host["velocity"], axis=1)))
+    capillary = case.info["sigma"] / case.info["viscosity"]
+    return {
+        "time_s": host["time"], "steps": host["step"], "particles": case.model.particle_count,
+        "pressure_Pa": pressure, "theory_Pa": case.info["theory"],
+        "rel_error": pressure / case.info["theory"] - 1.0,
+        "max_speed_m_s": speed, "speed_over_capillary": speed / capillary,
+    }
+
+
+def hydrostatic_column(
+    dim: int = 2,
+    height_cells: int = 20,
+    width_cells: int = 8,
+    dx: float = 1.0e-3,
+    density: float = 1000.0,
+    gravity: float = 9.81,
+    sound_over_gravity_wave: float = 20.0,
+    viscous_number: float = 0.3125,
+    device: str = "cpu",
+) -> FlowCase:
+    """A column of ``height_cells`` rows (H = height_cells dx) on three rows of fixed floor particles,
+    periodic along x (and y in 3D), started from the hydrostatic density.
+
+    c_z = ``sound_over_gravity_wave`` sqrt(g H); μ = ρ ``viscous_number`` h c_z (0.3125 makes the
+    viscous step limit equal to the acoustic one)."""
+    height = height_cells * dx
+    sound_speed = sound_over_gravity_wave * math.sqrt(gravity * height)
+    h = 1.5 * dx
+    viscosity = density * viscous_number * h * sound_speed
+    counts = [width_cells, width_cells if dim == 3 else 1, 1]
+    vertical = dim - 1
+    counts[vertical] = height_cells + 3
+    origin = [0.0, 0.0, 0.0]
+    origin[vertical] = -3.0 * dx
+    positions = lattice(dim, counts, dx, origin=origin)
+    z = positions[:, vertical]
+    floor = z < 0.0
+    rho = np.where(floor, density, density * (1.0 + gravity * (height - z) / sound_speed**2))
+    n = positions.shape[0]
+    material = isothermal_liquid(density, viscosity)
+    period = [width_cells * dx if k < vertical else 0.0 for k in range(3)]
+    g = [0.0, 0.0, 0.0]
+    g[vertical] = -gravity
+    model = Model.build(dim=dim, dx=dx, h_over_dx=1.5, material=material, positions=positions,
+                        mass=rho * dx**dim, flags=np.where(floor, FLAG_FIXED, 0).astype(np.int32),
+                        period=period, gravity=g, device=device)
+    state = State.from_numpy(device, position=positions, density=rho,
+                             temperature=np.full(n, material.reference_temperature))
+    solver = Solver(model, SolverOptions(chunk=200), flow=FlowOptions(sound_speed=sound_speed))
+    info = {"height": height, "gravity": gravity, "density": density, "sound_speed": sound_speed,
+            "acoustic_time": height / sound_speed, "vertical": vertical, "dx": dx}
+    return FlowCase(model, state, solver, info)
+
+
+def column_figures(case: FlowCase, top_layers: int = 3) -> dict:
+    """Largest deviation from p = ρ g H (1 - z/H) below the top ``top_layers`` rows, relative to
+    the local ρ g (H - z) and to ρ g H, and the largest speed over sqrt(g H)."""
+    i = case.info
+    host = case.state.to_numpy()
+    fluid = (case.model.flags.numpy() & FLAG_FIXED) == 0
+    z = host["position"][fluid, i["vertical"]].astype(np.float64)
+    exact = i["density"] * i["gravity"] * (i["height"] - z)
+    below = z < i["height"] - top_layers * i["dx"]
+    error = host["pressure"][fluid].astype(np.float64) - exact
+    speed = float(np.max(np.linalg.norm(host["velocity"][fluid], axis=1)))
+    head = i["density"] * i["gravity"] * i["height"]
+    return {
+        "time_s": host["time"], "steps": host["step"], "crossings": host["time"] / i["acoustic_time"],
+        "max_rel_error": float(np.max(np.abs(error[below]) / exact[below])),
+        "max_error_over_rho_g_H": float(np.max(np.abs(error[below])) / head),
+        "max_speed_over_sqrt_gH": speed / math.sqrt(i["gravity"] * i["height"]),
+    }
+
+
+def marangoni_layer(
+    depth_cells: int = 10,
+    length_over_depth: float = 4.0,
+    dx: float = 1.0e-5,
+    density: float = 1.0e3,
+    viscosity: float = 0.01,
+    sigma: float = 0.005,
+    dsigma_dT: float = -1.0e-4,
+    tilt: float = 0.2,
+    tilt_time: float = 6.0,
+    sound_over_gravity_wave: float = 6.0,
+    device: str = "cpu",
+) -> FlowCase:
+    """A layer d = ``depth_cells`` dx deep on three rows of fixed (no-slip) floor particles, its
+    temperature held (:class:`HeldTemperature`) falling linearly over L = ``length_over_depth`` d from
+    a hot line at x = 0 to a cold line at x = L, and back: periodic along x with period 2L, it is a
+    layer of length L closed at both ends by the mirror planes x = 0 and x = L (no contact lines), its
+    mirror image beside it. σ = σ0 + (dσ/dT)(T - T0), τ = (dσ/dT)(dT/dx).
+
+    The return flow needs a pressure gradient 3τ/(2d), held by gravity and a surface tilted by
+    Δh = 3τL/(2ρ g d) over the length, which levels in about 3μL²/(2ρ g d³): gravity makes that
+    ``tilt_time`` viscous times d²/ν (overdamped: no sloshing), τ makes Δh/d = ``tilt`` (the
+    surface of a particle column is defined to a fraction of a spacing only, so Δh spans
+    several), c_z = ``sound_over_gravity_wave`` sqrt(g d). The layer starts from the tilted surface
+    (every column stretched to its height h(x), at hydrostatic density) and the lubrication profile,
+    tapered to rest within d of the ends; a wrong surface shear pulls the surface speed away from
+    τ d/(4μ) within a viscous time."""
+    depth = depth_cells * dx
+    length_cells = round(length_over_depth * depth_cells)
+    length = length_cells * dx
+    period = 2.0 * length
+    gravity = 3.0 * viscosity**2 * length**2 / (2.0 * density**2 * depth**5 * tilt_time)
+    tau = tilt * 2.0 * density * gravity * depth**2 / (3.0 * length)
+    slope = tau / abs(dsigma_dT)
+    sound_speed = sound_over_gravity_wave * math.sqrt(gravity * depth)
+    positions = lattice(2, [2 * length_cells, depth_cells + 3, 1], dx, origin=(-length, -3.0 * dx, 0.0))
+    x, z = positions[:, 0], positions[:, 1]
+    solid = z < 0.0
+    fluid = ~solid
+    distance = np.abs(x)
+    flow_sign = np.sign(x) * np.sign(-dsigma_dT)
+    surface_slope = 3.0 * tau / (2.0 * density * gravity * depth) * np.sign(-dsigma_dT)
+    height = np.where(solid, depth, depth + surface_slope * (distance - 0.5 * length))
+    positions[fluid, 1] = z[fluid] * height[fluid] / depth
+    zeta = positions[:, 1] / height
+    taper = np.clip(np.minimum(distance, length - distance) / depth, 0.0, 1.0)
+    velocity = np.zeros_like(positions)
+    lubrication = flow_sign * taper * tau * height / (4.0 * viscosity) * (3.0 * zeta**2 - 2.0 * zeta)
+    velocity[fluid, 0] = lubrication[fluid]
+    z = positions[:, 1]
+    rho = np.where(solid, density, density * (1.0 + gravity * (height - z) / sound_speed**2))
+    mass = rho * dx**2 * np.where(solid, 1.0, height / depth)
+    hot = 1000.0 + 0.5 * slope * length
+    material = isothermal_liquid(density, viscosity, temperature=1000.0)
+    held = HeldTemperature(material.to_warp(), hot, slope, period)
+    model = Model.build(dim=2, dx=dx, h_over_dx=1.5, material=material, positions=positions, mass=mass,
+                        flags=np.where(solid, FLAG_FIXED, 0).astype(np.int32), period=(period, 0.0, 0.0),
+                        gravity=(0.0, -gravity, 0.0), device=device)
+    state = State.from_numpy(device, position=positions, density=rho, temperature=held.temperature_at(x),
+                             velocity=velocity)
+    flow = FlowOptions(sound_speed=sound_speed,
+                       surface_tension=LinearSurfaceTension(sigma, dsigma_dT, material.reference_temperature),
+                       curvature=CurvatureNormalisation.MOMENT)
+    solver = Solver(model, SolverOptions(chunk=500), heat_sources=[held], flow=flow)
+    info = {"depth": depth, "length": length, "tau": tau, "viscosity": viscosity, "density": density,
+            "surface_speed": tau * depth / (4.0 * viscosity), "viscous_time": density * depth**2 / viscosity,
+            "dsigma_dT": dsigma_dT, "dx": dx, "gravity": gravity, "sound_speed": sound_speed}
+    return FlowCase(model, state, solver, info)
+
+
+def marangoni_figures(case: FlowCase) -> dict:
+    """Surface speed in the middle thirds of the two half-layers against the lubrication solution,
+    taken from the velocity profile u(z) there (one mean per row, the halves folded onto the direction
+    from hot to cold): ``surface_speed_m_s`` is the amplitude A of the least-squares fit
+    u = A (3ζ² - 2ζ), ζ = z/d, to be compared with τ d/(4μ); ``top_row_m_s`` the mean of the top row
+    against the solution at its height. Positive speeds flow from hot to cold."""
+    i = case.info
+    host = case.state.to_numpy()
+    fluid = (case.model.flags.numpy() & FLAG_FIXED) == 0
+    x, z = host["position"][:, 0].astype(np.float64), host["position"][:, 1].astype(np.float64)
+    distance = np.abs(x - 2.0 * i["length"] * np.round(x / (2.0 * i["length"])))
+    middle = fluid & (np.abs(distance - 0.5 * i["length"]) < i["length"] / 6.0)
+    towards_cold = host["velocity"][:, 0].astype(np.float64) * np.sign(x)
+    rows = np.clip(np.round(z[middle] / i["dx"] - 0.5).astype(int), 0, None)
+    u = towards_cold[middle]
+    levels = [k for k in range(rows.max() + 1) if np.sum(rows == k) >= 4]
+    profile = np.array([np.mean(u[rows == k]) for k in levels])
+    zeta = np.array([np.mean(z[middle][rows == k]) for k in levels]) / i["depth"]
+    shape = 3.0 * zeta**2 - 2.0 * zeta
+    amplitude = float(np.sum(profile * shape) / np.sum(shape**2))
+    theory = abs(i["surface_speed"])
+    return {
+        "time_s": host["time"], "steps": host["step"], "viscous_times": host["time"] / i["viscous_time"],
+        "surface_speed_m_s": amplitude, "theory_m_s": theory, "rel_error": amplitude / theory - 1.0,
+        "top_row_m_s": float(profile[-1]), "top_row_theory_m_s": float(theory * shape[-1]),
+        "hot_to_cold": amplitude > 0.0, "profile_m_s": profile.tolist(), "zeta": zeta.tolist(),
+    }
