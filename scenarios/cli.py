@@ -162,8 +162,8 @@ def main(argv=None) -> int:
     except (ValueError, OSError) as e:
         print(f"sph-slm: {_one_line(e)}", file=sys.stderr)
         return EXIT_INPUT
-    except KeyboardInterrupt:
-        print("sph-slm: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        print(f"sph-slm: interrupted{f': {e}' if str(e) else ''}", file=sys.stderr)
         return EXIT_OTHER
     except Exception as e:  # a bug, not bad input: one line, the traceback only on request
         if os.environ.get("SPH_SLM_DEBUG"):

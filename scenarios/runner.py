@@ -23,6 +23,8 @@ import json
 import logging
 import os
 import shutil
+import signal
+import threading
 import time
 import tomllib
 from pathlib import Path
@@ -51,7 +53,7 @@ from warp_sph.runtime import resolve_device
 from .base import Scenario, Simulation, scenario_named
 from .config import ConfigError, dumps, load_toml, resolve
 
-__all__ = ["RunRequest", "SimulationFailed", "execute_run", "prepare_run", "write_figures"]
+__all__ = ["RunInterrupted", "RunRequest", "SimulationFailed", "execute_run", "prepare_run", "write_figures"]
 
 log = logging.getLogger("sph_slm")
 
@@ -60,6 +62,10 @@ RUN_FILES = ("config.toml", "summary.json", "particles.h5", "particles.xdmf", "c
 
 class SimulationFailed(RuntimeError):
     """The simulation itself failed (non-finite values, blow-up, particles lost): exit code 3."""
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM: the run stopped at the end of a chunk, after a fresh checkpoint."""
 
 
 class RunRequest:
@@ -222,6 +228,7 @@ class _Run:
         self.last_checkpoint = (0.0, 0)
         self.last_clean = None
         self.calls = 0
+        self.stop_signal = None
 
     def restore(self) -> None:
         """State, solver arrays, random states and bookkeeping from the folder's checkpoint."""
@@ -302,8 +309,36 @@ class _Run:
             else:
                 del solver.step
 
+    @contextlib.contextmanager
+    def stop_signals(self):
+        """While inside, a first SIGINT or SIGTERM asks the run to stop at the end of the chunk with a
+        checkpoint (a kill mid-step would lose the chunk); a second one stops it at once."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+
+        def handler(signum, frame):
+            if self.stop_signal is not None:
+                raise KeyboardInterrupt
+            self.stop_signal = signal.Signals(signum).name
+
+        previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield
+        finally:
+            for sig, old in previous.items():
+                signal.signal(sig, old)
+
+    def stop(self, t: float, step: int) -> None:
+        self.check(t, step)
+        self.save_checkpoint()
+        raise RunInterrupted(f"{self.stop_signal} at t = {t:.6g} s, step {step}; checkpoint {self.checkpoint_path} "
+                             f"written: continue with sph-slm run {self.request.target} --out {self.out} --resume")
+
     def progress(self, t: float, step: int) -> None:
-        """The solver's callback after each chunk: guard and checkpoint cadences."""
+        """The solver's callback after each chunk: a requested stop, guard and checkpoint cadences."""
+        if self.stop_signal is not None:
+            self.stop(t, step)
         self.calls += 1
         due = (time.perf_counter() - self.last_checkpoint_wall > self.every_s
                or (self.every_steps > 0 and step - self.last_checkpoint[1] >= self.every_steps))
@@ -344,7 +379,7 @@ def execute_run(request: RunRequest, sim: Simulation, quiet: bool = False) -> di
 
     snap = None
     try:
-        with run.guarded_steps():
+        with run.guarded_steps(), run.stop_signals():
             for k in range(run.next_output, len(sim.output_times)):
                 sim.solver.advance(sim.state, sim.output_times[k], progress=progress)
                 run.check(*sim.state.clock())

@@ -144,3 +144,26 @@ def test_sigkill_while_appending_snapshots_leaves_a_readable_file(tmp_path, dela
     # a kill mid-write leaves the writer's temporary copy beside the file; a resume removes it
     remove_stale_temporaries(tmp_path, ["particles.h5"])
     assert [p.name for p in tmp_path.iterdir()] == ["particles.h5"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_sigterm_or_sigint_stops_at_a_chunk_with_a_checkpoint(tmp_path, sig):
+    """A scheduler's SIGTERM (or Ctrl-C) ends the run at the end of the current chunk, after a fresh
+    checkpoint, with exit 1 and the resume command; the resumed run ends where a whole run ends."""
+    out = tmp_path / "stopped"
+    argv = [*RUN, "--set", "numerics.end_time=0.5", "--set", "numerics.output_times=[0.5]",
+            "--set", "numerics.checkpoint_every_steps=1000"]
+    proc = subprocess.Popen([sys.executable, "-m", "scenarios", *argv, "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while checkpoint_step(out) < 1000 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before the signal"
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    step = read_checkpoint(out / "checkpoint.h5").step
+    assert f"step {step}" in err and "--resume" in err and signal.Signals(sig).name in err
+    assert 1000 <= step < 5000 and step % 250 == 0
+    assert main([*argv[:2], "--out", str(out), "--resume", "--quiet"]) == 0
+    assert read_checkpoint(out / "checkpoint.h5").step == 5000
