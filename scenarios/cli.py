@@ -107,18 +107,20 @@ def _run_ensemble(args, sets) -> int:
 
     from .compare import group_widths, load_runs
     from .config import ConfigError
-    from .runner import RunRequest, execute_run, prepare_run
+    from .runner import RunRequest, execute_run, locate_scenario, prepare_run
 
     if not 1 <= args.seeds <= 1000:
         raise ConfigError(f"--seeds {args.seeds}: expected 1 to 1000 runs")
     if any(key == "powder.seed" for key, _ in sets):
         raise ConfigError("--seeds: sets powder.seed itself; do not --set it as well")
-    first = RunRequest(args.target, device=args.device, preset=args.preset, sets=sets)
-    if "powder" not in first.config or "seed" not in first.config["powder"]:
-        raise ConfigError(f"--seeds: scenario {first.scenario.name} has no powder.seed")
-    root = Path(args.out) if args.out else Path("runs") / f"{first.scenario.name}-{args.preset or 'default'}-seeds"
+    name = locate_scenario(args.target)[0].name
+    root = Path(args.out) if args.out else Path("runs") / f"{name}-{args.preset or 'default'}-seeds"
     if root.exists() and any(root.iterdir()) and not (args.force or args.resume):
         raise ConfigError(f"{root}: output folder exists and is not empty (use --force or --resume)")
+    first = RunRequest(args.target, out=root / "seed-0", device=args.device, preset=args.preset, sets=sets,
+                       resume=args.resume and (root / "seed-0").exists(), force=args.force)
+    if "powder" not in first.config or "seed" not in first.config["powder"]:
+        raise ConfigError(f"--seeds: scenario {name} has no powder.seed")
     requests = [RunRequest(args.target, out=root / f"seed-{k}", device=args.device, preset=args.preset,
                            sets=[*sets, ("powder.seed", k)], resume=args.resume and (root / f"seed-{k}").exists(),
                            force=args.force) for k in range(args.seeds)]
