@@ -146,6 +146,7 @@ RULES: dict[str, Rule] = {
     "flow.sigma": Rule(**_NONNEG, le=100.0, unit="N/m"),
     "flow.sigma_reference_temperature": Rule(**_POS, le=1.0e5, unit="K"),
     "flow.curvature": Rule(choices=("seed", "moment")),
+    "flow.delta": Rule(choices=("local", "lattice")),
     "flow.neighbor_skin": Rule(**_NONNEG, le=1.0),
     # the square droplet
     "droplet.side": Rule(**_POS, lt=1.0, unit="m"),

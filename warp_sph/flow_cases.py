@@ -118,7 +118,7 @@ def static_droplet(
     viscosity: float = 0.185,
     sound_speed: float = 3.0,
     sigma: float = 0.0028,
-    curvature: CurvatureNormalisation = CurvatureNormalisation.MOMENT,
+    curvature: CurvatureNormalisation = CurvatureNormalisation.SEED,
     delta: SurfaceDelta = SurfaceDelta.LOCAL,
     chunk: int = 500,
     device: str = "cpu",
@@ -287,8 +287,7 @@ def marangoni_layer(
     state = State.from_numpy(device, position=positions, density=rho, temperature=held.temperature_at(x),
                              velocity=velocity)
     flow = FlowOptions(sound_speed=sound_speed,
-                       surface_tension=LinearSurfaceTension(sigma, dsigma_dT, material.reference_temperature),
-                       curvature=CurvatureNormalisation.MOMENT)
+                       surface_tension=LinearSurfaceTension(sigma, dsigma_dT, material.reference_temperature))
     solver = Solver(model, SolverOptions(chunk=500), heat_sources=[held], flow=flow)
     info = {"depth": depth, "length": length, "tau": tau, "viscosity": viscosity, "density": density,
             "surface_speed": tau * depth / (4.0 * viscosity), "viscous_time": density * depth**2 / viscosity,

@@ -1,0 +1,38 @@
+"""The static droplet: a disc (ball) of the seed's square-droplet liquid at rest, without gravity,
+must hold the Laplace excess pressure σ/R in 2D (2σ/R in 3D) with spurious velocities below 1 % of
+the capillary velocity σ/μ (SPEC.md 2 and 4.2).
+
+CI runs coarse drops; ``benchmarks/verify_flow.py`` the seed's resolution. Measured (pressure error,
+largest speed / (σ/μ)): 2D R = 10 d0: +1.3 %, 0.6 % at 2.4e-4 s; 2D R = 28 d0 (seed): +1.5 %, 0.3 %;
+3D R = 6 d0 (μ = 0.03 Pa s, critically damped breathing): -0.1 ... -1.4 %, 0.8 %. The error does not
+grow as the drop gets coarser down to R = 6 d0, so the seed's tolerances (2 %, 5 %) apply here too.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from warp_sph.flow_cases import droplet_figures, static_droplet
+
+
+def test_static_droplet_2d_laplace_pressure(device):
+    case = static_droplet(2, 10, device=device)
+    case.run(2.4e-4)
+    figures = droplet_figures(case)
+    assert abs(figures["rel_error"]) < 0.02, figures
+    assert figures["speed_over_capillary"] < 0.01, figures
+    # the surface force is not a sum of pair forces, so momentum is conserved by symmetry only, and
+    # the rings of the packing are not exactly symmetric: the centre of mass creeps at 2e-5 σ/μ
+    mass = case.model.mass.numpy().astype(np.float64)
+    momentum = np.linalg.norm(np.sum(mass[:, None] * case.state.velocity.numpy(), axis=0))
+    assert momentum < 1e-4 * mass.sum() * case.info["sigma"] / case.info["viscosity"]
+
+
+@pytest.mark.slow
+def test_static_droplet_3d_laplace_pressure(device):
+    case = static_droplet(3, 6, viscosity=0.03, device=device)
+    case.run(1.2e-4)
+    figures = droplet_figures(case)
+    assert abs(figures["rel_error"]) < 0.05, figures
+    assert figures["speed_over_capillary"] < 0.01, figures

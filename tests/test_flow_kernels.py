@@ -1,0 +1,337 @@
+"""Unit tests of the flow kernels: signs, identities and consistency on small lattices.
+
+Each test builds a few hundred particles, calls single terms of the solver, and compares with the
+continuum (tolerances from the lattice moments of the cubic spline at h = 1.5 d0) or with exact
+discrete identities (momentum, energy: round-off).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import warp as wp
+
+from warp_sph import FLAG_FIXED, Model, Solver, SolverOptions, State, lattice
+from warp_sph.equations.dissipation import viscous_heating
+from warp_sph.equations.wall import wall_pressure_velocity
+from warp_sph.flow import CurvatureNormalisation, FlowOptions, SurfaceDelta
+from warp_sph.flow_cases import isothermal_liquid
+from warp_sph.materials import Material
+from warp_sph.shapes import disc_of_rings
+from warp_sph.surface_tension import (
+    ConstantSurfaceTension,
+    LinearSurfaceTension,
+    SahooSurfaceTension,
+    SurfaceTensionParams,
+    surface_tension,
+    surface_tension_slope,
+)
+
+DX = 1.0e-3
+RHO = 1000.0
+
+
+def periodic_block(n=12, dim=2):
+    """A periodic n^dim lattice (spacing DX) and its period."""
+    counts = [n, n, n if dim == 3 else 1]
+    positions = lattice(dim, counts, DX)
+    return positions, tuple(n * DX if k < dim else 0.0 for k in range(3))
+
+
+def build(device, positions, flow, *, material=None, period=(0.0, 0.0, 0.0), flags=None, dim=2, **state):
+    material = material or isothermal_liquid(RHO, 0.1)
+    n = positions.shape[0]
+    flags = np.zeros(n, np.int32) if flags is None else flags
+    model = Model.build(dim=dim, dx=DX, h_over_dx=1.5, material=material, positions=positions,
+                        mass=np.full(n, RHO * DX**dim), flags=flags, period=period, device=device)
+    fields = {"density": np.full(n, RHO), "temperature": np.full(n, material.reference_temperature), **state}
+    st = State.from_numpy(device, position=positions, **fields)
+    solver = Solver(model, SolverOptions(), flow=flow)
+    solver.prepare(st)
+    solver.find_neighbors(st)
+    solver.surface_marker(st)
+    return model, st, solver
+
+
+def test_compression_raises_density(device):
+    """dρ/dt = -ρ ∇·u (SPEC.md 2; the seed prints the sum with the wrong sign): a converging flow
+    u = -γ r raises the density at the rate ρ d γ inside, to the lattice moment of the gradient
+    (1.0067 in 2D); a diverging one lowers it."""
+    positions = lattice(2, [14, 14, 1], DX, origin=(-7 * DX, -7 * DX, 0.0))
+    inside = np.max(np.abs(positions), axis=1) < 3.6 * DX
+    for gamma in (10.0, -10.0):
+        _, st, solver = build(device, positions, FlowOptions(sound_speed=1.0), velocity=-gamma * positions)
+        solver.continuity(st)
+        rate = solver.density_rate.numpy()[inside]
+        assert np.all(np.sign(rate) == np.sign(gamma))
+        np.testing.assert_allclose(rate, RHO * 2 * gamma * 1.0067, rtol=1e-3)
+
+
+def test_equation_of_state_with_thermal_expansion(device):
+    """p = c_z² (ρ - ρ0 (1 - α_T (T - T_ref))): a hotter particle at the same density is at higher
+    pressure."""
+    positions = lattice(2, [4, 4, 1], DX)
+    material = Material(rest_density=RHO, cp_solid=500.0, cp_liquid=500.0, latent_heat=0.0, solidus=900.0,
+                        liquidus=950.0, chi_solid=10.0, chi_liquid=10.0, expansion=2.0e-4,
+                        reference_temperature=1000.0, viscosity=0.01)
+    temperature = np.linspace(1000.0, 1500.0, 16)
+    density = np.linspace(999.0, 1001.0, 16)
+    _, st, solver = build(device, positions, FlowOptions(sound_speed=20.0), material=material,
+                          temperature=temperature, density=density)
+    solver.pressure(st)
+    exact = 400.0 * (density - RHO * (1.0 - 2.0e-4 * (temperature - 1000.0)))
+    np.testing.assert_allclose(st.pressure.numpy(), exact, rtol=1e-5, atol=1e-3)
+
+
+def viscous_acceleration(device, positions, velocity, period, viscosity):
+    flow = FlowOptions(sound_speed=1.0, gravity=(0.0, 0.0, 0.0))
+    material = isothermal_liquid(RHO, viscosity)
+    model, st, solver = build(device, positions, flow, material=material, period=period, velocity=velocity)
+    solver.pressure(st)
+    st.pressure.zero_()
+    solver.forces(st)
+    return model, st, solver, solver.acceleration.numpy().astype(np.float64)
+
+
+def test_viscous_dissipation_is_nonnegative_and_equals_the_work_of_viscosity(device):
+    """Φ_i >= 0 for a random velocity field, and Σ m Φ = -Σ m u · a_visc exactly (the energy the
+    Morris viscosity removes reappears as heat; the seed's printed factor 2 would double it)."""
+    positions, period = periodic_block(12)
+    rng = np.random.default_rng(1)
+    velocity = rng.normal(size=positions.shape) * 1e-3
+    velocity[:, 2] = 0.0
+    model, st, solver, acc = viscous_acceleration(device, positions, velocity, period, 0.5)
+    solver.heat_rate.zero_()
+
+    wp.launch(viscous_heating, dim=model.particle_count, device=device,
+              inputs=[solver.kernel, solver.flow_params, solver.material, model.flags, st.phase, st.position,
+                      solver.viscous_velocity, st.density, model.mass, solver.neighbors.count,
+                      solver.neighbors.index, solver.heat_rate])
+    phi = solver.heat_rate.numpy().astype(np.float64)
+    mass = model.mass.numpy().astype(np.float64)
+    assert phi.min() >= 0.0
+    work = -np.sum(mass[:, None] * velocity * acc)
+    assert work > 0.0
+    assert abs(np.sum(mass * phi) - work) < 1e-4 * work
+
+
+def test_pair_forces_conserve_momentum(device):
+    """Pressure and viscous pair forces are antisymmetric: Σ m a = 0 to round-off on a free cluster."""
+    positions = lattice(2, [10, 10, 1], DX)
+    rng = np.random.default_rng(2)
+    velocity = rng.normal(size=positions.shape) * 1e-2
+    velocity[:, 2] = 0.0
+    density = RHO * (1.0 + 1e-3 * rng.normal(size=len(positions)))
+    flow = FlowOptions(sound_speed=10.0, gravity=(0.0, 0.0, 0.0))
+    model, st, solver = build(device, positions, flow, velocity=velocity, density=density)
+    solver.pressure(st)
+    solver.forces(st)
+    ma = model.mass.numpy()[:, None].astype(np.float64) * solver.acceleration.numpy()
+    assert np.linalg.norm(ma.sum(axis=0)) < 1e-5 * np.abs(ma).sum()
+
+
+def test_morris_viscosity_of_a_parabolic_profile(device):
+    """u_x = U (y/Y)² has ν ∇²u = 2νU/Y²: the lattice-normalised operator is exact to < 1 % inside."""
+    positions = lattice(2, [10, 16, 1], DX)
+    period = (10 * DX, 0.0, 0.0)
+    velocity = np.zeros_like(positions)
+    velocity[:, 0] = 1e-3 * (positions[:, 1] / DX) ** 2
+    _, _, _, acc = viscous_acceleration(device, positions, velocity, period, 0.2)
+    inside = (positions[:, 1] > 3.5 * DX) & (positions[:, 1] < 12.5 * DX)
+    exact = 2.0 * 0.2 / RHO * 1e-3 / DX**2
+    np.testing.assert_allclose(acc[inside, 0], exact, rtol=0.01)
+
+
+def test_pressure_gradient_of_a_linear_field(device):
+    """p = G x gives a = -G/ρ exactly on the lattice inside (lattice-normalised gradient)."""
+    positions = lattice(2, [16, 10, 1], DX)
+    period = (0.0, 10 * DX, 0.0)
+    flow = FlowOptions(sound_speed=10.0, gravity=(0.0, 0.0, 0.0))
+    _, st, solver = build(device, positions, flow, period=period)
+    st.pressure.assign(wp.array((5.0e3 * positions[:, 0]).astype(np.float32), device=device))
+    solver.forces(st)
+    acc = solver.acceleration.numpy()
+    inside = (positions[:, 0] > 3.5 * DX) & (positions[:, 0] < 12.5 * DX)
+    np.testing.assert_allclose(acc[inside, 0], -5.0e3 / RHO, rtol=1e-3)
+
+
+def test_wall_pressure_extrapolates_hydrostatics(device):
+    """Adami et al. (2012) eq. 27: wall particles under a column at p = ρ g (H - y) get the same law
+    extrapolated below the fluid (exact for a linear field), and the ghost velocity mirrors the
+    fluid's."""
+    positions = lattice(2, [8, 13, 1], DX, origin=(0.0, -3 * DX, 0.0))
+    period = (8 * DX, 0.0, 0.0)
+    wall = positions[:, 1] < 0.0
+    g = 9.81
+    height = 10 * DX
+    pressure = RHO * g * (height - positions[:, 1])
+    velocity = np.zeros_like(positions)
+    velocity[~wall, 0] = 0.01
+    flow = FlowOptions(sound_speed=1.0, gravity=(0.0, -g, 0.0))
+    model, st, solver = build(device, positions, flow, period=period,
+                              flags=np.where(wall, FLAG_FIXED, 0).astype(np.int32), velocity=velocity,
+                              density=np.full(len(positions), RHO))
+    st.pressure.assign(wp.array(pressure.astype(np.float32), device=device))
+    wp.launch(wall_pressure_velocity, dim=model.particle_count, device=device,
+              inputs=[solver.kernel, solver.flow_params, model.flags, st.phase, st.position, st.velocity,
+                      st.density, solver.neighbors.count, solver.neighbors.index, st.pressure,
+                      solver.viscous_velocity])
+    near = wall & (positions[:, 1] > -2.0 * DX)
+    np.testing.assert_allclose(st.pressure.numpy()[near], pressure[near], rtol=1e-5)
+    np.testing.assert_allclose(solver.viscous_velocity.numpy()[near, 0], -0.01, rtol=1e-5)
+
+
+@wp.kernel
+def _evaluate(p: SurfaceTensionParams, t: wp.array(dtype=wp.float32), sigma: wp.array(dtype=wp.float32),
+              slope: wp.array(dtype=wp.float32)):
+    i = wp.tid()
+    sigma[i] = surface_tension(p, t[i])
+    slope[i] = surface_tension_slope(p, t[i])
+
+
+@pytest.mark.parametrize("model", [
+    ConstantSurfaceTension(0.0028),
+    LinearSurfaceTension(1.4, -4.3e-4, 1727.0),
+    SahooSurfaceTension(),
+])
+def test_surface_tension_models_on_device_match_host(device, model):
+    """σ(T) and dσ/dT on the device equal the float64 host formulas; the Sahoo slope equals the
+    numerical derivative of σ and changes sign (positive below about 1600 K for 316L, SPEC.md 4.4)."""
+    temperature = np.linspace(1500.0, 3500.0, 41)
+    t = wp.array(temperature.astype(np.float32), device=device)
+    sigma = wp.zeros(41, dtype=wp.float32, device=device)
+    slope = wp.zeros(41, dtype=wp.float32, device=device)
+    wp.launch(_evaluate, dim=41, inputs=[model.to_warp(), t, sigma, slope], device=device)
+    np.testing.assert_allclose(sigma.numpy(), model.sigma_at(temperature), rtol=2e-5, atol=1e-7)
+    np.testing.assert_allclose(slope.numpy(), model.slope_at(temperature), rtol=1e-3, atol=1e-8)
+    numerical = (model.sigma_at(temperature + 0.01) - model.sigma_at(temperature - 0.01)) / 0.02
+    np.testing.assert_allclose(model.slope_at(temperature), numerical, rtol=1e-5, atol=1e-9)
+    if isinstance(model, SahooSurfaceTension):
+        assert model.slope_at(1500.0) > 0.0 > model.slope_at(1800.0)
+
+
+def disc(device, curvature, delta=SurfaceDelta.LOCAL, rings=20):
+    positions, volumes = disc_of_rings(rings * DX, DX)
+    n = positions.shape[0]
+    material = isothermal_liquid(RHO, 0.1)
+    model = Model.build(dim=2, dx=DX, h_over_dx=1.5, material=material, positions=positions,
+                        mass=RHO * volumes, flags=np.zeros(n, np.int32), device=device)
+    st = State.from_numpy(device, position=positions, density=np.full(n, RHO),
+                          temperature=np.full(n, material.reference_temperature))
+    flow = FlowOptions(sound_speed=1.0, surface_tension=ConstantSurfaceTension(0.07), curvature=curvature,
+                       delta=delta)
+    solver = Solver(model, SolverOptions(), flow=flow)
+    solver.prepare(st)
+    solver.find_neighbors(st)
+    solver.surface_marker(st)
+    solver.pressure(st)
+    solver.forces(st)
+    outer = np.linalg.norm(positions, axis=1) > (rings - 1) * DX
+    return model, st, solver, outer, volumes, (rings - 0.5) * DX
+
+
+def test_curvature_of_a_disc(device):
+    """κ of the outer ring (radius r = (K - 1/2) d0): 1/r with the moment normalisation (< 1 %), and
+    0.984/r with the seed's 1/N_i (its bias on a one-row surface layer, SPEC.md 2)."""
+    for curvature, factor in ((CurvatureNormalisation.MOMENT, 1.0), (CurvatureNormalisation.SEED, 0.9836)):
+        _, st, solver, outer, _, r = disc(device, curvature)
+        surface = st.surface.numpy() == 1
+        assert np.array_equal(surface, outer)
+        kappa = solver.curvature.numpy()[outer]
+        np.testing.assert_allclose(kappa.mean() * r, factor, rtol=0.01)
+
+
+def test_surface_delta_integrates_to_the_surface(device):
+    """Σ δ_i V_i over the surface particles is the length of the particles' circle 2π r (local
+    normalisation, < 0.5 %); the inward force per unit length is then σκ, the Laplace pressure."""
+    _, st, solver, outer, volumes, r = disc(device, CurvatureNormalisation.MOMENT)
+    gradient = np.linalg.norm(st.color_gradient.numpy(), axis=1)
+    delta = gradient / np.maximum(solver.delta_density.numpy(), 1e-30)
+    assert abs(np.sum(delta[outer] * volumes[outer]) / (2 * math.pi * r) - 1.0) < 5e-3
+    acc = solver.acceleration.numpy().astype(np.float64)
+    x = st.position.numpy()[:, :2]
+    radial = np.sum(acc[:, :2] * x, axis=1) / np.linalg.norm(x, axis=1)
+    inward = -np.sum(RHO * volumes[outer] * radial[outer])
+    np.testing.assert_allclose(inward / (2 * math.pi * r), 0.07 / r, rtol=0.01)
+
+
+def test_marangoni_force_on_a_flat_surface(device):
+    """A flat free surface with T linear along it: the tangential force per unit area, integrated
+    across the surface layer, is τ = (dσ/dT)(dT/dx) (1.000 with the moment normalisation, 0.997 with
+    the seed's 1/C_i), and it points to the high σ (low T)."""
+    positions = lattice(2, [12, 10, 1], DX)
+    bottom = positions[:, 1] < 3 * DX
+    gradient = 1.0e3
+    temperature = 1000.0 + gradient * (positions[:, 0] - 6 * DX)
+    for curvature in (CurvatureNormalisation.MOMENT, CurvatureNormalisation.SEED):
+        flow = FlowOptions(sound_speed=1.0, gravity=(0.0, 0.0, 0.0), curvature=curvature,
+                           surface_tension=LinearSurfaceTension(0.05, -1.0e-4, 1000.0))
+        flags = np.where(bottom, FLAG_FIXED, 0).astype(np.int32)
+        _, st, solver = build(device, positions, flow, flags=flags, temperature=temperature)
+        solver.pressure(st)
+        st.pressure.zero_()
+        solver.forces(st)
+        acc = solver.acceleration.numpy().astype(np.float64)
+        middle = (positions[:, 0] > 4 * DX) & (positions[:, 0] < 8 * DX)
+        columns = 4
+        force = np.sum(RHO * DX**2 * acc[middle, 0]) / (columns * DX)
+        np.testing.assert_allclose(force, -1.0e-4 * gradient, rtol=0.01)
+
+
+def test_solids_hold_still_and_tiny_steps_accumulate(device):
+    """A solid particle (T below the solidus) never moves whatever its acceleration; a melt particle
+    moving 1e-13 m a step at x = 1e-4 m (below float32's spacing there) still gets there (Kahan)."""
+    positions = np.array([[1.0e-4, 0.0, 0.0], [3.0e-4, 0.0, 0.0]])
+    material = isothermal_liquid(RHO, 0.0, temperature=298.0)
+    model = Model.build(dim=2, dx=DX, h_over_dx=1.5, material=material, positions=positions,
+                        mass=np.full(2, RHO * DX**2), flags=np.zeros(2, np.int32), device=device)
+    start = np.array([[1e-4, 0, 0], [1e-4, 0, 0]])
+    st = State.from_numpy(device, position=positions, density=np.full(2, RHO),
+                          temperature=np.array([298.0, 100.0]), velocity=start)
+    solver = Solver(model, SolverOptions(), flow=FlowOptions(sound_speed=1.0))
+    solver.prepare(st)
+    assert st.velocity.numpy()[1, 0] == 0.0
+    st.dt.fill_(1e-8)
+    solver.acceleration.fill_(wp.vec3(0.0, 1.0e3, 0.0))
+    velocity = wp.array(np.array([[1e-4, 0, 0], [0, 0, 0]], np.float32), dtype=wp.vec3, device=device)
+    for _ in range(2000):
+        solver.leapfrog(st)
+        wp.copy(st.velocity, velocity)
+    x = st.position.numpy().astype(np.float64)
+    np.testing.assert_allclose(x[0, 0], 1.0e-4 + 2000 * 1e-12, rtol=0, atol=2e-11)
+    assert x[1, 0] == np.float32(3.0e-4) and x[1, 1] == 0.0
+
+
+def test_time_step_is_the_smallest_of_the_four_limits(device):
+    """τ = min(0.4 h/c_z, 0.125 ρh²/μ, 0.25 sqrt(ρh³/(2πσ)), 0.125 ρ Cp h²/χ) (SPEC.md 3)."""
+    positions = lattice(2, [6, 6, 1], DX)
+    h = 1.5 * DX
+    for sound, mu, sigma, chi in ((30.0, 1e-3, 1e-3, 0.6), (1.0, 50.0, 1e-3, 0.6), (1e2, 1e-3, 1e4, 0.6),
+                                  (1.0, 1e-3, 1e-3, 1e6)):
+        material = Material(rest_density=RHO, cp_solid=4180.0, cp_liquid=4180.0, latent_heat=0.0,
+                            solidus=100.0, liquidus=200.0, chi_solid=chi, chi_liquid=chi, viscosity=mu,
+                            reference_temperature=298.0)
+        flow = FlowOptions(sound_speed=sound, surface_tension=ConstantSurfaceTension(sigma))
+        _, st, solver = build(device, positions, flow, material=material)
+        solver.stop_time.fill_(1.0)
+        solver.choose_dt(st)
+        limits = [0.4 * h / sound, 0.125 * RHO * h * h / mu,
+                  0.25 * math.sqrt(RHO * h**3 / (2 * math.pi * sigma)),
+                  0.125 * RHO * material.cp_liquid * h * h / material.chi_liquid]
+        np.testing.assert_allclose(st.dt.numpy()[0], min(limits), rtol=1e-5)
+
+
+def test_flow_options_from_a_table():
+    """The ``[flow]`` table: defaults, named variants, and errors that name the key."""
+    options = FlowOptions.from_table({"sound_speed": 3.0, "surface_tension": "sahoo", "curvature": "moment",
+                                      "delta": "lattice"}, 1773.0)
+    assert isinstance(options.surface_tension, SahooSurfaceTension)
+    assert options.curvature == CurvatureNormalisation.MOMENT and options.delta == SurfaceDelta.LATTICE
+    for table, key in (({"sound_speed": 3.0, "colour": 1}, "flow.colour"), ({}, "flow.sound_speed"),
+                       ({"sound_speed": -1.0}, "flow.sound_speed"),
+                       ({"sound_speed": 1.0, "surface_tension": "cubic"}, "flow.surface_tension"),
+                       ({"sound_speed": 1.0, "curvature": "flat"}, "flow.curvature")):
+        with pytest.raises(ValueError, match=key):
+            FlowOptions.from_table(table, 300.0)
