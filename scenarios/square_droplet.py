@@ -1,10 +1,14 @@
 """The square droplet (SPEC.md 4.2): surface tension pulls a square (cube) of liquid round.
 
-The figures of ``summary.json`` (CONTRACT.md) come from the last snapshot: the pressure inside (mean
-over the particles within R/2 of the centre of mass; the outside pressure is 0), the Laplace
-pressure σ/R (2D) or 2σ/R (3D) of the drop's area- (volume-) equivalent radius R, the radius of the
-SPH volume Σ m/ρ, the circularity (r_max - r_min)/r_mean of the outer surface, and the largest
-speed. The series of circularity and kinetic energy come from every snapshot.
+The figures of ``summary.json`` (CONTRACT.md): the pressure inside (mean over the particles within
+R/2 of the centre of mass, the outside pressure being 0), averaged over the snapshots of the last
+fifth of the run (a drop at rest still breathes acoustically by a percent), against the Laplace
+pressure σ/R (2D) or 2σ/R (3D) of the drop's area- (volume-) equivalent radius R; from the last
+snapshot the radius of the SPH volume Σ m/ρ, the circularity (r_max - r_min)/r_mean of the outer
+surface, and the largest speed. The series of circularity and kinetic energy come from every
+snapshot. The heat the viscosity made, Σ m Cp (T - T0), is reported next to the surface energy
+released σ (P0 - P), P0 the square's perimeter (cube's area) and P the circle's (sphere's) of
+the same area (volume): the two agree once the drop is round and at rest.
 """
 
 from __future__ import annotations
@@ -117,6 +121,7 @@ class SquareDropletScenario(Scenario):
         context = {
             "radius": radius, "sigma": sigma, "theory": laplace_pressure_theory(sigma, radius, dim),
             "shape_times": shape_times, "mass": float(np.sum(model.mass.numpy(), dtype=np.float64)),
+            "temperature": drop["temperature"],
         }
         return Simulation(model, state, solver, times, context=context)
 
@@ -133,6 +138,11 @@ class SquareDropletScenario(Scenario):
         speed = np.linalg.norm(u, axis=1)
         nearest, _ = cKDTree(x[:, :dim]).query(x[:, :dim], k=2)
         momentum = np.sum(m[:, None] * u, axis=0)
+        # T is float32 with its rounding carried in float64 (equations.heat): the heat of a few
+        # microkelvin needs the carry
+        exact = sim.state.temperature.numpy().astype(np.float64) - sim.state.temperature_carry.numpy()
+        cp = sim.model.material.cp_liquid
+        heat = float(np.sum(sim.model.mass.numpy() * cp * (exact - ctx["temperature"])))
         return {
             "time_s": snapshot["time"],
             "step": snapshot["step"],
@@ -147,6 +157,7 @@ class SquareDropletScenario(Scenario):
             "momentum_kg_m_s": float(np.linalg.norm(momentum)),
             "momentum_scale_kg_m_s": float(np.sum(m * speed)),
             "mass_kg": float(np.sum(m)),
+            "viscous_heat_J": heat,
             "detached_particles": int(np.sum(nearest[:, 1] > 2.0 * sim.model.h)),
             **sim.solver.health(),
         }
@@ -155,10 +166,19 @@ class SquareDropletScenario(Scenario):
         last = records[-1]
         theory = last["laplace_pressure_theory_Pa"]
         mu = config["material"]["viscosity"]
+        late = [r["laplace_pressure_Pa"] for r in records if r["time_s"] >= 0.8 * last["time_s"]]
+        pressure = float(np.mean(late))
+        drop, dim = config["droplet"], config["numerics"]["dim"]
+        side = drop["side"]
+        radius = equivalent_radius(side, dim)
+        round_surface = 2.0 * math.pi * radius if dim == 2 else 4.0 * math.pi * radius**2
+        square_surface = 4.0 * side if dim == 2 else 6.0 * side**2
+        released = last["sigma_N_m"] * (square_surface - round_surface) if drop["shape"] == "square" else 0.0
         return {
-            "laplace_pressure_Pa": last["laplace_pressure_Pa"],
+            "laplace_pressure_Pa": pressure,
             "laplace_pressure_theory_Pa": theory,
-            "laplace_pressure_rel_error": last["laplace_pressure_Pa"] / theory - 1.0,
+            "laplace_pressure_rel_error": pressure / theory - 1.0,
+            "laplace_pressure_last_snapshot_Pa": last["laplace_pressure_Pa"],
             "radius_m": last["radius_m"],
             "equivalent_radius_m": last["equivalent_radius_m"],
             "circularity": last["circularity"],
@@ -170,6 +190,8 @@ class SquareDropletScenario(Scenario):
             "detached_particles": max(r["detached_particles"] for r in records),
             "neighbor_overflow": max(r["neighbor_overflow"] for r in records),
             "moved_beyond_skin": max(r["moved_beyond_skin"] for r in records),
+            "viscous_heat_J": last["viscous_heat_J"],
+            "surface_energy_released_when_round_J": released,
             "series": {k: [r[k] for r in records] for k in ("time_s", "circularity", "kinetic_energy_J",
                                                              "laplace_pressure_Pa", "max_speed_m_s")},
         }
