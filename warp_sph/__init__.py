@@ -1,6 +1,7 @@
 """warp_sph: smoothed particle hydrodynamics for laser melting, on NVIDIA Warp (CPU or CUDA)."""
 
 from .boundary import DirichletTemperature
+from .flow import CurvatureNormalisation, FlowOptions, SurfaceDelta
 from .geometry import lattice
 from .materials import PHASE_MELT, PHASE_MUSHY, PHASE_SOLID, ConductivityProfile, LatentProfile, Material
 from .model import FLAG_DIRICHLET, FLAG_FIXED, Model
@@ -8,23 +9,30 @@ from .neighbors import NeighborList
 from .runtime import default_device, init_warp, resolve_device
 from .solver import Solver, SolverOptions
 from .state import State
+from .surface_tension import ConstantSurfaceTension, LinearSurfaceTension, SahooSurfaceTension
 from .timestep import TimeStepFactors
 
 __all__ = [
     "ConductivityProfile",
+    "ConstantSurfaceTension",
+    "CurvatureNormalisation",
     "DirichletTemperature",
     "FLAG_DIRICHLET",
     "FLAG_FIXED",
+    "FlowOptions",
     "LatentProfile",
+    "LinearSurfaceTension",
     "Material",
     "Model",
     "NeighborList",
     "PHASE_MELT",
     "PHASE_MUSHY",
     "PHASE_SOLID",
+    "SahooSurfaceTension",
     "Solver",
     "SolverOptions",
     "State",
+    "SurfaceDelta",
     "TimeStepFactors",
     "default_device",
     "init_warp",

@@ -1,0 +1,135 @@
+"""Verification of the melt flow against closed forms, at the seed's resolution and in convergence
+series (issue 4; the cases are ``warp_sph.flow_cases``). Prints one line per run and, with --json,
+writes every figure.
+
+    python benchmarks/verify_flow.py                          # the CPU set (about 15 minutes)
+    python benchmarks/verify_flow.py --cases droplet3d --device cuda     # 125 000 particles
+
+Cases:
+    droplet2d       static disc, R = 28 d0 (the square droplet's L/sqrt(pi) = 28.2 d0), d0 = 4 um,
+                    the seed's liquid (SPEC.md 4.2), to 4e-4 s; also with the curvature and delta
+                    variants
+    droplet3d       static ball, R = 31 d0 (L (3/(4 pi))^(1/3) = 31.0 d0), 124 755 particles, to 3e-4 s
+    convergence2d   static discs R = 6 ... 28 d0
+    convergence3d   static balls R = 4 ... 10 d0 (mu = 0.03 Pa s: critically damped breathing)
+    column          hydrostatic column, 10 acoustic crossings, 2D H = 20, 40 d0 and 3D H = 12, 20 d0
+    marangoni       lubrication layer, d = 10, 16, 20 d0, 6 viscous times
+
+The Laplace pressure is the mean pressure within R/2, averaged over the outputs of the last 30 % of
+the run (the drop breathes acoustically by about a percent); the spurious velocity is the largest
+speed at the end over the capillary velocity sigma/mu.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from warp_sph import init_warp
+from warp_sph.flow import CurvatureNormalisation, SurfaceDelta
+from warp_sph.flow_cases import (
+    column_figures,
+    droplet_figures,
+    hydrostatic_column,
+    marangoni_figures,
+    marangoni_layer,
+    static_droplet,
+)
+
+
+def droplet(dim, radius_cells, end, device, outputs=10, **kw):
+    start = time.perf_counter()
+    case = static_droplet(dim, radius_cells, device=device, **kw)
+    samples = []
+    for k in range(1, outputs + 1):
+        case.run(end * k / outputs)
+        samples.append(droplet_figures(case))
+    late = [s for s in samples if s["time_s"] >= 0.7 * end - 1e-15]
+    out = dict(samples[-1])
+    out.update(case="droplet", dim=dim, radius_over_dx=radius_cells, wall_s=time.perf_counter() - start,
+               pressure_Pa=float(np.mean([s["pressure_Pa"] for s in late])),
+               pressure_spread=float(np.ptp([s["rel_error"] for s in late])),
+               variant=f"{kw.get('curvature', CurvatureNormalisation.SEED).name.lower()}/"
+                       f"{kw.get('delta', SurfaceDelta.LOCAL).name.lower()}")
+    out["rel_error"] = out["pressure_Pa"] / out["theory_Pa"] - 1.0
+    print(f"droplet {dim}D R = {radius_cells:3d} d0 {out['variant']:15s} N = {out['particles']:7d} "
+          f"t = {out['time_s']:.2e} s ({out['steps']} steps): p = {out['pressure_Pa']:.4g} Pa vs "
+          f"{out['theory_Pa']:.4g} Pa, error {100 * out['rel_error']:+.2f} % "
+          f"(spread {100 * out['pressure_spread']:.2f} %), max |u| = "
+          f"{100 * out['speed_over_capillary']:.3f} % of sigma/mu  [{out['wall_s']:.0f} s]", flush=True)
+    return out
+
+
+def column(dim, height, device):
+    start = time.perf_counter()
+    case = hydrostatic_column(dim=dim, height_cells=height, device=device)
+    case.run(10.0 * case.info["acoustic_time"])
+    out = column_figures(case)
+    out.update(case="column", dim=dim, height_over_dx=height, wall_s=time.perf_counter() - start,
+               particles=case.model.particle_count)
+    print(f"column  {dim}D H = {height:3d} d0 N = {out['particles']:6d} after {out['crossings']:.0f} "
+          f"crossings: max |p - rho g (H - z)|/(rho g (H - z)) = {100 * out['max_rel_error']:.2f} % "
+          f"below the top 3 rows ({100 * out['max_error_over_rho_g_H']:.2f} % of rho g H), max |u| = "
+          f"{out['max_speed_over_sqrt_gH']:.1e} sqrt(gH)  [{out['wall_s']:.0f} s]", flush=True)
+    return out
+
+
+def marangoni(depth, device, viscous_times=6.0):
+    start = time.perf_counter()
+    case = marangoni_layer(depth_cells=depth, device=device)
+    samples = []
+    for k in range(1, 7):
+        case.run(viscous_times * k / 6 * case.info["viscous_time"])
+        samples.append(marangoni_figures(case))
+    out = dict(samples[-1])
+    late = [s["surface_speed_m_s"] for s in samples[3:]]
+    out.update(case="marangoni", depth_over_dx=depth, wall_s=time.perf_counter() - start,
+               particles=case.model.particle_count, late_mean_m_s=float(np.mean(late)))
+    print(f"marangoni d = {depth:3d} d0 N = {out['particles']:6d} after {out['viscous_times']:.0f} viscous "
+          f"times: surface speed {out['surface_speed_m_s']:.4g} m/s vs tau d/(4 mu) = "
+          f"{out['theory_m_s']:.4g} m/s, error {100 * out['rel_error']:+.1f} % (mean of the last half "
+          f"{100 * (out['late_mean_m_s'] / out['theory_m_s'] - 1):+.1f} %), hot to cold: "
+          f"{out['hot_to_cold']}  [{out['wall_s']:.0f} s]", flush=True)
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--cases", default="droplet2d,convergence2d,convergence3d,column,marangoni")
+    parser.add_argument("--json", help="write the figures to this file")
+    args = parser.parse_args(argv)
+    init_warp()
+    cases = args.cases.split(",")
+    results = []
+    if "droplet2d" in cases:
+        for curvature, delta in ((CurvatureNormalisation.SEED, SurfaceDelta.LOCAL),
+                                 (CurvatureNormalisation.MOMENT, SurfaceDelta.LOCAL),
+                                 (CurvatureNormalisation.SEED, SurfaceDelta.LATTICE)):
+            results.append(droplet(2, 28, 4.0e-4, args.device, curvature=curvature, delta=delta))
+    if "droplet3d" in cases:
+        results.append(droplet(3, 31, 3.0e-4, args.device))
+    if "convergence2d" in cases:
+        for radius in (6, 10, 14, 20):
+            results.append(droplet(2, radius, 3.0e-4, args.device))
+    if "convergence3d" in cases:
+        for radius in (4, 6, 8, 10):
+            results.append(droplet(3, radius, 1.5e-4, args.device, viscosity=0.03))
+    if "column" in cases:
+        for dim, height in ((2, 20), (2, 40), (3, 12), (3, 20)):
+            results.append(column(dim, height, args.device))
+    if "marangoni" in cases:
+        for depth in (10, 16, 20):
+            results.append(marangoni(depth, args.device))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(results, f, indent=1, default=float)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
