@@ -219,6 +219,7 @@ class SquareDropletScenario(Scenario):
             art = ax.scatter(x[keep, 0], x[keep, 1], c=snap["pressure"][keep], s=6 if dim == 2 else 10,
                              cmap="viridis", vmin=vmin, vmax=vmax, linewidths=0)
             ax.set_aspect("equal")
+            ax.locator_params(nbins=5)
             ax.set_title(f"t = {snap['time'] * 1e3:.3g} ms" + ("" if dim == 2 else " (slice z = 0)"))
             ax.set_xlabel("x [mm]")
         axes[0][0].set_ylabel("y [mm]")
