@@ -1,0 +1,62 @@
+"""The spot-melt scenario's quick preset: a pool under the beam only, shallower than wide, energy
+balanced, and the closed-form absorbed energy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scenarios import RunRequest, execute_run, prepare_run
+from warp_sph.io import read_snapshots
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("spot") / "run"
+    request = RunRequest("spot-melt", out=out, device="cpu", preset="quick")
+    return out, execute_run(request, prepare_run(request), quiet=True)
+
+
+def test_pool_under_the_beam_and_nowhere_else(quick):
+    out, summary = quick
+    radius, depth = summary["melt_pool_radius_m"], summary["melt_pool_depth_m"]
+    assert radius > 0.1e-3 and depth > 0.05e-3
+    assert depth < 2 * radius  # shallower than wide
+    snap = read_snapshots(out / "particles.h5")[-1]
+    melted = snap["peak_temperature"] >= 1727.0
+    x = snap["position"]
+    # every melted particle within the pool's measured radius of the axis (+ one spacing), none at the
+    # block's sides or bottom
+    assert np.hypot(x[melted, 0], x[melted, 1]).max() <= radius + 0.05e-3
+    assert x[melted, 2].min() > -0.4e-3 + 0.05e-3
+    # the spot (0.428 mm) sets the scale: the pool is of its size
+    assert 0.4 < radius / 0.428e-3 < 2.0
+
+
+def test_energy_balances(quick):
+    _, summary = quick
+    audit = summary["energy_audit"]
+    assert abs(audit["residual_rel"]) < 0.01
+    # deposited against the closed form (1 - K) P t for the normalised spot: the lattice samples the
+    # Gaussian and the exponential in depth (α dx = 1), and the block's edges cut the spot's tail
+    assert summary["deposited_energy_J"] == pytest.approx(summary["expected_absorbed_energy_J"], rel=0.1)
+    assert summary["expected_absorbed_energy_J"] == pytest.approx(0.27 * 1967.0 * 3e-3, rel=1e-3)
+    assert summary["max_temperature_K"] > 1727.0
+
+
+@pytest.mark.parametrize("scenario, settings, named", [
+    ("spot-melt", ["laser.power=-5"], "laser.power"),
+    ("spot-melt", ["laser.spot_radius=0"], "laser.spot_radius"),
+    ("spot-melt", ["laser.on=4e-3"], "laser.off"),
+    ("track-scan", ["laser.speed=10"], "laser.speed"),  # the path leaves the substrate
+])
+def test_bad_laser_input_exits_2(tmp_path, capsys, scenario, settings, named):
+    from scenarios.cli import main
+
+    args = ["run", scenario, "--preset", "quick" if scenario == "spot-melt" else "tiny", "--out", str(tmp_path / "o")]
+    for setting in settings:
+        args += ["--set", setting]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and named in err[0]
+    assert not (tmp_path / "o").exists()
