@@ -19,7 +19,7 @@ from warp_sph.io import write_text_atomic
 
 from .config import ConfigError
 
-__all__ = ["add_parser", "load_runs", "group_widths", "compare"]
+__all__ = ["add_parser", "compare", "group_widths", "load_runs"]
 
 
 def add_parser(subparsers) -> None:

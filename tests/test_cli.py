@@ -9,7 +9,7 @@ import pytest
 
 
 def sph_slm(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "scenarios", *args], capture_output=True, text=True, cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "scenarios", *args], capture_output=True, text=True, cwd=cwd, check=False,
                           timeout=300)
 
 

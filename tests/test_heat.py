@@ -23,8 +23,8 @@ from warp_sph import (
 )
 from warp_sph.materials import MaterialParams, conductivity, heat_capacity, specific_enthalpy
 
-STEEL_LIKE = dict(rest_density=7200.0, cp_solid=711.6, cp_liquid=837.2, latent_heat=2.7e5, solidus=1679.0,
-                  liquidus=1727.0, chi_solid=19.3, chi_liquid=135.1)
+STEEL_LIKE = {"rest_density": 7200.0, "cp_solid": 711.6, "cp_liquid": 837.2, "latent_heat": 2.7e5, "solidus": 1679.0,
+              "liquidus": 1727.0, "chi_solid": 19.3, "chi_liquid": 135.1}
 
 
 def erfc_solution(t, x, t_wall=400.0, t_cold=300.0, diffusivity=1.0):

@@ -21,7 +21,7 @@ def quick_run(tmp_path_factory):
 
 
 def test_quick_preset_matches_exact_solution(quick_run):
-    out, summary = quick_run
+    _, summary = quick_run
     # docs/convergence.md: at d0 = 0.05 m the error is set by the melting front and falls at first
     # order in d0 (1.1e-3 at 0.04 m ... ); measured 1.34e-3 for this preset, the bound leaves 20 %.
     assert summary["max_rel_error"] < 1.6e-3

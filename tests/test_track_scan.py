@@ -69,7 +69,7 @@ def test_run_folder_and_xdmf(runs):
 
 
 def test_compare_prints_both_widths(runs, capsys, tmp_path):
-    root, mono, poly = runs
+    root, mono, _ = runs
     assert main(["compare", str(root / "mono"), str(root / "poly"), "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out
     assert "mono:25e-6" in printed and "uniform:17e-6:25e-6" in printed

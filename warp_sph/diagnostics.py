@@ -15,7 +15,7 @@ import warp as wp
 from .materials import MaterialParams, enthalpy64
 from .model import FLAG_DIRICHLET
 
-__all__ = ["energy_totals", "energy_audit"]
+__all__ = ["energy_audit", "energy_totals"]
 
 
 @wp.kernel

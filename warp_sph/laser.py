@@ -26,7 +26,7 @@ import math
 import numpy as np
 import warp as wp
 
-__all__ = ["LaserProfile", "EntryHeight", "ScanPath", "Laser", "LaserSource"]
+__all__ = ["EntryHeight", "Laser", "LaserProfile", "LaserSource", "ScanPath"]
 
 
 class LaserProfile(enum.IntEnum):

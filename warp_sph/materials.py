@@ -35,19 +35,19 @@ import numpy as np
 import warp as wp
 
 __all__ = [
-    "LatentProfile",
+    "PHASE_MELT",
+    "PHASE_MUSHY",
+    "PHASE_SOLID",
     "ConductivityProfile",
+    "LatentProfile",
     "Material",
     "MaterialParams",
-    "PHASE_SOLID",
-    "PHASE_MUSHY",
-    "PHASE_MELT",
-    "heat_capacity",
     "conductivity",
-    "phase_of",
-    "specific_enthalpy",
-    "rest_density",
     "enthalpy64",
+    "heat_capacity",
+    "phase_of",
+    "rest_density",
+    "specific_enthalpy",
     "temperature_of_enthalpy64",
 ]
 

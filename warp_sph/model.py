@@ -15,7 +15,7 @@ import warp as wp
 from .materials import Material
 from .smoothing import kernel_normalisation, laplacian_lattice_moment
 
-__all__ = ["Model", "FLAG_FIXED", "FLAG_DIRICHLET", "KernelParams"]
+__all__ = ["FLAG_DIRICHLET", "FLAG_FIXED", "KernelParams", "Model"]
 
 FLAG_FIXED = 1
 """Particle never moves, even when molten (walls, prescribed-temperature particles)."""

@@ -17,7 +17,7 @@ import math
 import numpy as np
 import warp as wp
 
-__all__ = ["NeighborList", "minimum_image", "default_max_neighbors"]
+__all__ = ["NeighborList", "default_max_neighbors", "minimum_image"]
 
 
 @wp.func

@@ -12,7 +12,7 @@ import tempfile
 
 import warp as wp
 
-__all__ = ["init_warp", "default_device", "resolve_device"]
+__all__ = ["default_device", "init_warp", "resolve_device"]
 
 _initialised = False
 

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import warp as wp
 
-__all__ = ["kernel_normalisation", "laplacian_lattice_moment", "cubic_w", "cubic_dwdr", "cubic_grad", "cubic_w_numpy", "cubic_dwdr_numpy"]
+__all__ = ["cubic_dwdr", "cubic_dwdr_numpy", "cubic_grad", "cubic_w", "cubic_w_numpy", "kernel_normalisation", "laplacian_lattice_moment"]
 
 
 def kernel_normalisation(dim: int, h: float) -> float:

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import warp as wp
 
-__all__ = ["State", "FIELDS"]
+__all__ = ["FIELDS", "State"]
 
 FIELDS = {
     # name: (warp dtype, numpy dtype, docstring)

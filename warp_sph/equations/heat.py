@@ -22,7 +22,7 @@ from ..model import FLAG_DIRICHLET, KernelParams
 from ..neighbors import minimum_image
 from ..smoothing import cubic_grad
 
-__all__ = ["conduction", "advance_temperature", "apply_dirichlet"]
+__all__ = ["advance_temperature", "apply_dirichlet", "conduction"]
 
 
 @wp.kernel

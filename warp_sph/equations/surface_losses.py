@@ -14,7 +14,7 @@ import warp as wp
 
 from .marker import surface_delta_normalisation
 
-__all__ = ["SurfaceLosses", "STEFAN_BOLTZMANN"]
+__all__ = ["STEFAN_BOLTZMANN", "SurfaceLosses"]
 
 STEFAN_BOLTZMANN = 5.670374419e-8  # W/(m² K⁴)
 
