@@ -32,6 +32,12 @@ class Simulation:
         return self.output_times[-1]
 
 
+def output_times(numerics: dict) -> list[float]:
+    """The configured ``output_times`` before ``end_time``, then ``end_time`` [s]."""
+    ends = numerics["end_time"]
+    return sorted({t for t in numerics["output_times"] if t < ends} | {ends})
+
+
 class Scenario(abc.ABC):
     """Base class; subclasses set ``name`` and ``description`` and implement ``build``."""
 

@@ -10,11 +10,11 @@ from warp_sph import Model, Solver, SolverOptions, State, TimeStepFactors, latti
 from warp_sph.equations.surface_losses import SurfaceLosses
 from warp_sph.laser import EntryHeight, Laser, LaserProfile, LaserSource, ScanPath
 
-from .base import Scenario, Simulation, register
+from .base import Scenario, Simulation, output_times, register
 from .measure import melt_pool
 from .stefan import material_from
 
-__all__ = ["SpotMeltScenario", "flow_options", "laser_from", "solver_options"]
+__all__ = ["SpotMeltScenario", "flow_options", "laser_from", "laser_solver", "solver_options"]
 
 EXPERIMENT = {"radius_m": 0.48e-3, "depth_m": 0.26e-3}
 
@@ -36,6 +36,16 @@ def flow_options(config: dict):
     if not table.pop("enabled"):
         return None
     return FlowOptions.from_table(table, config["material"]["liquidus"])
+
+
+def laser_solver(config: dict, model: Model, laser: Laser) -> Solver:
+    """The solver of a laser scenario: the beam, the ``[losses]`` of its surface, the ``[flow]``."""
+    num, lo = config["numerics"], config["losses"]
+    sources = [
+        LaserSource(laser, model.dx, model.bounds, model.device),
+        SurfaceLosses(lo["convection"], lo["emissivity"], lo["ambient"], model.dim, num["h_over_dx"], lo["melt_only"]),
+    ]
+    return Solver(model, solver_options(num), heat_sources=sources, flow=flow_options(config))
 
 
 def solver_options(num: dict) -> SolverOptions:
@@ -73,13 +83,8 @@ class SpotMeltScenario(Scenario):
             raise ValueError(f"laser.off: must be after laser.on ({lz['on']} s), got {lz['off']} s")
         path = ScanPath.stationary(0.0, 0.0, lz["power"], lz["on"], lz["off"])
         laser = laser_from(lz, path)
-        lo = config["losses"]
-        sources = [
-            LaserSource(laser, dx, model.bounds, device),
-            SurfaceLosses(lo["convection"], lo["emissivity"], lo["ambient"], 3, num["h_over_dx"], lo["melt_only"]),
-        ]
-        solver = Solver(model, solver_options(num), heat_sources=sources, flow=flow_options(config))
-        times = sorted({t for t in num["output_times"] if t < num["end_time"]} | {num["end_time"]})
+        solver = laser_solver(config, model, laser)
+        times = output_times(num)
         threshold = material.liquidus if config["measure"]["melt_threshold"] == "liquidus" else material.solidus
         return Simulation(model, state, solver, times,
                           context={"laser": laser, "depth": blk["depth"], "threshold_K": threshold})

@@ -20,7 +20,7 @@ from warp_sph import (
     lattice,
 )
 
-from .base import Scenario, Simulation, register
+from .base import Scenario, Simulation, output_times, register
 
 __all__ = ["StefanScenario", "front_position", "stefan_exact"]
 
@@ -91,7 +91,7 @@ class StefanScenario(Scenario):
             config["stefan"]["boundary_table_dt"], device,
         )
         solver = Solver(model, SolverOptions(fixed_dt=num["dt"], chunk=num["chunk"]), dirichlet=dirichlet)
-        times = sorted({t for t in num["output_times"] if t < num["end_time"]} | {num["end_time"]})
+        times = output_times(num)
         return Simulation(model, state, solver, times, context={"length": length})
 
     def measure(self, sim: Simulation, snapshot: dict) -> dict:

@@ -8,13 +8,12 @@ from pathlib import Path
 import numpy as np
 
 import powder
-from warp_sph import FLAG_FIXED, Model, Solver, State
-from warp_sph.equations.surface_losses import SurfaceLosses
-from warp_sph.laser import LaserSource, ScanPath
+from warp_sph import FLAG_FIXED, Model, State
+from warp_sph.laser import ScanPath
 
-from .base import Scenario, Simulation, register
+from .base import Scenario, Simulation, output_times, register
 from .measure import statistics, track_profile
-from .spot_melt import flow_options, laser_from, solver_options
+from .spot_melt import laser_from, laser_solver
 from .stefan import material_from
 
 __all__ = ["TrackScanScenario", "load_bed"]
@@ -64,13 +63,8 @@ class TrackScanScenario(Scenario):
                              f"substrate (0 to {sub['length_x']:g} m)")
         path = ScanPath.straight(start, (end_x, start[1]), lz["speed"], lz["power"])
         laser = laser_from(lz, path)
-        lo = config["losses"]
-        sources = [
-            LaserSource(laser, dx, model.bounds, device),
-            SurfaceLosses(lo["convection"], lo["emissivity"], lo["ambient"], 3, num["h_over_dx"], lo["melt_only"]),
-        ]
-        solver = Solver(model, solver_options(num), heat_sources=sources, flow=flow_options(config))
-        times = sorted({t for t in num["output_times"] if t < num["end_time"]} | {num["end_time"]})
+        solver = laser_solver(config, model, laser)
+        times = output_times(num)
         # the body the beam crosses: the substrate plus the bed's equivalent solid thickness
         depth = particles.substrate_thickness + bed.packing_fraction * bed.layer_height
         context = {"laser": laser, "depth": depth, "packing_fraction": bed.packing_fraction,
