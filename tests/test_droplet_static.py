@@ -2,10 +2,12 @@
 must hold the Laplace excess pressure σ/R in 2D (2σ/R in 3D) with spurious velocities below 1 % of
 the capillary velocity σ/μ (SPEC.md 2 and 4.2).
 
-CI runs coarse drops; ``benchmarks/verify_flow.py`` the seed's resolution. Measured (pressure error,
-largest speed / (σ/μ)): 2D R = 10 d0: +1.3 %, 0.6 % at 2.4e-4 s; 2D R = 28 d0 (seed): +1.5 %, 0.3 %;
-3D R = 6 d0 (μ = 0.03 Pa s, critically damped breathing): -0.1 ... -1.4 %, 0.8 %. The error does not
-grow as the drop gets coarser down to R = 6 d0, so the seed's tolerances (2 %, 5 %) apply here too.
+CI runs coarse drops; ``benchmarks/verify_flow.py`` the seed's resolution. Measured there (pressure
+error averaged over the last 30 % of the run, largest speed / (σ/μ)), 2D: R = 10 d0 -1.0 %, 0.5 %;
+R = 14 d0 -0.3 %; R = 20 d0 -0.4 %; R = 28 d0 (the seed's) -0.3 %, 0.26 %. 3D (μ = 0.03 Pa s, a
+critically damped breathing mode): R = 6 d0 -2.6 %, 0.8 %. The 2D error stays within 1 % from R = 10 d0
+up, so the seed's tolerance (2 %) applies to the coarse CI drop; in 3D the drop of R = 6 d0 is held to
+the seed's 5 %.
 """
 
 from __future__ import annotations
