@@ -18,7 +18,6 @@ continues bit for bit (docs/robustness.md).
 from __future__ import annotations
 
 import contextlib
-import itertools
 import json
 import logging
 import os
@@ -58,6 +57,18 @@ __all__ = ["RunInterrupted", "RunRequest", "SimulationFailed", "execute_run", "p
 log = logging.getLogger("sph_slm")
 
 RUN_FILES = ("config.toml", "summary.json", "particles.h5", "particles.xdmf", "checkpoint.h5")
+
+
+class _EveryNSteps:
+    """A solver monitor that launches ``guard.launch(state)`` after every n-th step."""
+
+    def __init__(self, guard, n: int):
+        self.guard, self.n, self.count = guard, n, 0
+
+    def after_step(self, state) -> None:
+        self.count += 1
+        if self.count % self.n == 0:
+            self.guard.launch(state)
 
 
 class SimulationFailed(RuntimeError):
@@ -287,27 +298,16 @@ class _Run:
     @contextlib.contextmanager
     def guarded_steps(self):
         """While inside, the solver raises the guard's flags after every ``guard.every_steps`` steps
-        (its ``step`` wrapped on this instance, so that no solver code changes; device work only)."""
-        solver, every = self.sim.solver, self.guard_every_steps
-        if every <= 0:
+        (a monitor of the solver's step; device work only)."""
+        if self.guard_every_steps <= 0:
             yield
             return
-        inner, own = solver.step, "step" in vars(solver)
-        counter = itertools.count(1)
-
-        def step(state):
-            inner(state)
-            if next(counter) % every == 0:
-                self.guard.launch(state)
-
-        solver.step = step
+        monitor = _EveryNSteps(self.guard, self.guard_every_steps)
+        self.sim.solver.monitors.append(monitor)
         try:
             yield
         finally:
-            if own:
-                solver.step = inner
-            else:
-                del solver.step
+            self.sim.solver.monitors.remove(monitor)
 
     @contextlib.contextmanager
     def stop_signals(self):

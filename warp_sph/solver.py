@@ -83,6 +83,9 @@ class Solver:
         self.options = options
         self.dirichlet = dirichlet
         self.heat_sources = list(heat_sources)
+        self.monitors: list = []
+        """Objects with ``after_step(state)``, launched at the end of every step (device work only,
+        e.g. ``warp_sph.guard``'s checks); the runner adds and removes them."""
         self.flow = flow
         device = model.device
         n = model.particle_count
@@ -293,17 +296,19 @@ class Solver:
             self.choose_dt(state)
             self.integrate_heat(state)
             self.advance_clock(state)
-            return
-        self.find_neighbors(state)
-        self.surface_marker(state)
-        self.pressure(state)
-        self.forces(state)
-        self.choose_dt(state)
-        self.leapfrog(state)
-        self.heat_rates(state)
-        self.integrate_heat(state)
-        self.update_phase(state)
-        self.advance_clock(state)
+        else:
+            self.find_neighbors(state)
+            self.surface_marker(state)
+            self.pressure(state)
+            self.forces(state)
+            self.choose_dt(state)
+            self.leapfrog(state)
+            self.heat_rates(state)
+            self.integrate_heat(state)
+            self.update_phase(state)
+            self.advance_clock(state)
+        for monitor in self.monitors:
+            monitor.after_step(state)
 
     # --- driving ---------------------------------------------------------------------------------
 
