@@ -82,3 +82,21 @@ def test_compare_prints_both_widths(runs, capsys, tmp_path):
 def test_compare_rejects_a_folder_without_summary(tmp_path, capsys):
     assert main(["compare", str(tmp_path)]) == 2
     assert "summary.json" in capsys.readouterr().err
+
+
+def test_seeds_ensemble_reports_a_confidence_interval(tmp_path, capsys):
+    out = tmp_path / "ensemble"
+    assert main(["run", "track-scan", "--preset", "tiny", "--seeds", "2", "--quiet", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    ensemble = json.loads((out / "ensemble.json").read_text())
+    assert ensemble["runs"] == ["seed-0", "seed-1"]
+    group = ensemble["groups"]["mono:25e-6"]
+    widths = np.array(group["widths_m"])
+    assert group["count"] == 2 and len(widths) == 2
+    # Student's t with one degree of freedom: half-width = 12.706 · s / √2
+    assert group["ci95_m"] == pytest.approx(12.706 * widths.std(ddof=1) / np.sqrt(2), rel=1e-3)
+    assert "95 % confidence interval" in printed
+    seeds = [json.loads((out / r / "summary.json").read_text())["powder_seed"] for r in ensemble["runs"]]
+    assert seeds == [0, 1]
+    # an ensemble folder stands for its runs in compare
+    assert main(["compare", str(out), "--out", str(tmp_path / "cmp")]) == 0
