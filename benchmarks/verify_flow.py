@@ -9,9 +9,9 @@ Cases:
     droplet2d       static disc, R = 28 d0 (the square droplet's L/sqrt(pi) = 28.2 d0), d0 = 4 um,
                     the seed's liquid (SPEC.md 4.2), to 4e-4 s; also with the curvature and delta
                     variants
-    droplet3d       static ball, R = 31 d0 (L (3/(4 pi))^(1/3) = 31.0 d0), 124 755 particles, to 3e-4 s
+    droplet3d       static lattice ball, R = 31 d0 (L (3/(4 pi))^(1/3) = 31.0 d0), 124 800 particles, to 3e-4 s
     convergence2d   static discs R = 6 ... 28 d0
-    convergence3d   static balls R = 4 ... 10 d0 (mu = 0.03 Pa s: critically damped breathing)
+    convergence3d   static lattice balls R = 4 ... 10 d0 (mu = 0.03 Pa s: critically damped breathing)
     column          hydrostatic column, 10 acoustic crossings, 2D H = 20, 40 d0 and 3D H = 12, 20 d0
     marangoni       lubrication layer, d = 10, 16, 20 d0, 6 viscous times
 
@@ -118,7 +118,7 @@ def main(argv=None) -> int:
             results.append(droplet(2, radius, 3.0e-4, args.device))
     if "convergence3d" in cases:
         for radius in (4, 6, 8, 10):
-            results.append(droplet(3, radius, 1.5e-4, args.device, viscosity=0.03))
+            results.append(droplet(3, radius, 2.0e-4, args.device, viscosity=0.03))
     if "column" in cases:
         for dim, height in ((2, 20), (2, 40), (3, 12), (3, 20)):
             results.append(column(dim, height, args.device))

@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 
 from warp_sph import Material, Model, Solver, SolverOptions, State, TimeStepFactors, lattice
 from warp_sph.flow import FlowOptions
-from warp_sph.shapes import ball_of_shells, disc_of_rings
+from warp_sph.shapes import disc_of_rings
 
 from .base import Scenario, Simulation, register
 
@@ -93,9 +93,16 @@ class SquareDropletScenario(Scenario):
         if drop["shape"] == "square":
             positions = lattice(dim, [count] * 3, dx, origin=[-0.5 * side] * 3)
             volumes = np.full(positions.shape[0], dx**dim)
-        else:
-            positions, volumes = (disc_of_rings if dim == 2 else ball_of_shells)(radius, dx)
+        elif dim == 2:
+            positions, volumes = disc_of_rings(radius, dx)
             radius = round(radius / dx) * dx
+        else:
+            # a lattice ball: spherical shells leave a shell-to-shell pressure pattern (flow_cases)
+            cells = count + 2
+            positions = lattice(3, [cells] * 3, dx, origin=[-0.5 * cells * dx] * 3)
+            positions = positions[np.linalg.norm(positions, axis=1) < radius]
+            volumes = np.full(positions.shape[0], dx**3)
+            radius = (3.0 * volumes.sum() / (4.0 * math.pi)) ** (1.0 / 3.0)
         material = material_of(config["material"])
         if not drop["temperature"] > material.liquidus:
             raise ValueError(f"droplet.temperature: {drop['temperature']} K is not above material.liquidus "

@@ -120,13 +120,29 @@ def static_droplet(
     sigma: float = 0.0028,
     curvature: CurvatureNormalisation = CurvatureNormalisation.SEED,
     delta: SurfaceDelta = SurfaceDelta.LOCAL,
+    packing: str | None = None,
     chunk: int = 500,
     device: str = "cpu",
 ) -> FlowCase:
-    """A disc (dim 2) or ball (dim 3) of R = ``radius_over_dx`` dx at rest, concentric packing
-    (``shapes``). Defaults: the seed's square-droplet liquid (SPEC.md 4.2) and spacing."""
-    make = disc_of_rings if dim == 2 else ball_of_shells
-    positions, volumes = make(radius_over_dx * dx, dx)
+    """A disc (dim 2) or ball (dim 3) of radius about ``radius_over_dx`` dx at rest. Defaults: the
+    seed's square-droplet liquid (SPEC.md 4.2) and spacing.
+
+    ``packing``: ``"rings"`` (the 2D default: concentric rings, ``shapes.disc_of_rings``, R exactly
+    K dx), ``"shells"`` (``shapes.ball_of_shells``) or ``"lattice"`` (the 3D default: the simple
+    cubic lattice points within K dx, R from the particle volume Σ d0³). The spherical shells' particle
+    density varies from shell to shell, which leaves a shell-to-shell pressure pattern of ±20 % and
+    the mean inside 13 % low at R = 8 d0; the lattice ball has a uniform inside and a staircase surface
+    that relaxes."""
+    packing = packing or ("rings" if dim == 2 else "lattice")
+    if packing == "lattice":
+        cells = 2 * radius_over_dx + 2
+        positions = lattice(dim, [cells] * 3, dx, origin=[-0.5 * cells * dx] * 3)
+        positions = positions[np.linalg.norm(positions, axis=1) < radius_over_dx * dx]
+        volumes = np.full(positions.shape[0], dx**dim)
+    elif packing in ("rings", "shells"):
+        positions, volumes = (disc_of_rings if dim == 2 else ball_of_shells)(radius_over_dx * dx, dx)
+    else:
+        raise ValueError(f"packing: {packing!r} is not one of 'rings', 'shells', 'lattice'")
     n = positions.shape[0]
     material = isothermal_liquid(density, viscosity)
     model = Model.build(dim=dim, dx=dx, h_over_dx=1.5, material=material, positions=positions,
@@ -136,7 +152,8 @@ def static_droplet(
     flow = FlowOptions(sound_speed=sound_speed, surface_tension=ConstantSurfaceTension(sigma),
                        curvature=curvature, delta=delta)
     solver = Solver(model, SolverOptions(chunk=chunk), flow=flow)
-    radius = radius_over_dx * dx
+    total = float(np.sum(volumes))
+    radius = math.sqrt(total / math.pi) if dim == 2 else (3.0 * total / (4.0 * math.pi)) ** (1.0 / 3.0)
     info = {"radius": radius, "sigma": sigma, "viscosity": viscosity,
             "theory": (dim - 1) * sigma / radius, "dim": dim}
     return FlowCase(model, state, solver, info)
