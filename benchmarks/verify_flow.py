@@ -9,7 +9,8 @@ Cases:
     droplet2d       static disc, R = 28 d0 (the square droplet's L/sqrt(pi) = 28.2 d0), d0 = 4 um,
                     the seed's liquid (SPEC.md 4.2), to 4e-4 s; also with the curvature and delta
                     variants
-    droplet3d       static lattice ball, R = 31 d0 (L (3/(4 pi))^(1/3) = 31.0 d0), 124 800 particles, to 3e-4 s
+    droplet3d       static lattice ball, R = 31 d0 (L (3/(4 pi))^(1/3) = 31.0 d0), 124 800 particles,
+                    to 3e-4 s
     convergence2d   static discs R = 6 ... 28 d0
     convergence3d   static lattice balls R = 4 ... 10 d0 (mu = 0.03 Pa s: critically damped breathing)
     column          hydrostatic column, 10 acoustic crossings, 2D H = 20, 40 d0 and 3D H = 12, 20 d0
