@@ -363,8 +363,10 @@ def execute_run(request: RunRequest, sim: Simulation, quiet: bool = False) -> di
     if not request.resume:
         run.save_checkpoint()
     attrs = {"scenario": scenario.name, "dim": sim.model.dim}
-    # the audit closes only where no temperature is prescribed (a Dirichlet particle is a heat bath)
-    audited = not np.any(sim.model.flags.numpy() & FLAG_DIRICHLET)
+    # the audit balances the sources against the particles' enthalpy and kinetic energy: it needs
+    # sources, and no prescribed temperatures (a Dirichlet particle is a heat bath); surface energy
+    # is not counted, so a drop pulled round by surface tension alone is not audited
+    audited = bool(sim.solver.heat_sources) and not np.any(sim.model.flags.numpy() & FLAG_DIRICHLET)
     start_time, start_step = sim.state.clock()
     bar = tqdm(total=sim.end_time, disable=quiet, unit="s(sim)", bar_format=(
         "{l_bar}{bar}| t={n:.4g}/{total:.4g} s [{elapsed}<{remaining}{postfix}]"))
