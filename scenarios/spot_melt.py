@@ -6,52 +6,16 @@ from pathlib import Path
 
 import numpy as np
 
-from warp_sph import Model, Solver, SolverOptions, State, TimeStepFactors, lattice
-from warp_sph.equations.surface_losses import SurfaceLosses
-from warp_sph.laser import EntryHeight, Laser, LaserProfile, LaserSource, ScanPath
+from warp_sph import Model, State, lattice
+from warp_sph.laser import ScanPath
 
 from .base import Scenario, Simulation, output_times, register
+from .builders import laser_from, laser_solver, material_from
 from .measure import melt_pool
-from .stefan import material_from
 
-__all__ = ["SpotMeltScenario", "flow_options", "laser_from", "laser_solver", "solver_options"]
+__all__ = ["SpotMeltScenario"]
 
 EXPERIMENT = {"radius_m": 0.48e-3, "depth_m": 0.26e-3}
-
-
-def laser_from(table: dict, path: ScanPath) -> Laser:
-    """A :class:`Laser` from a scenario's ``[laser]`` table."""
-    profiles = {"seed": LaserProfile.BEER_LAMBERT_SEED, "gaussian": LaserProfile.GAUSSIAN_NORMALIZED}
-    return Laser(path, spot_radius=table["spot_radius"], reflectivity=table["reflectivity"],
-                 absorption=table["absorption"], profile=profiles[table["profile"]],
-                 entry=EntryHeight[table.get("entry", "fixed").upper()], entry_height=table.get("entry_height", 0.0),
-                 distribution=table.get("distribution", 2.0))
-
-
-def flow_options(config: dict):
-    """The melt flow of a scenario's ``[flow]`` table, or None when ``flow.enabled`` is false."""
-    from warp_sph.flow import FlowOptions
-
-    table = dict(config["flow"])
-    if not table.pop("enabled"):
-        return None
-    return FlowOptions.from_table(table, config["material"]["liquidus"])
-
-
-def laser_solver(config: dict, model: Model, laser: Laser) -> Solver:
-    """The solver of a laser scenario: the beam, the ``[losses]`` of its surface, the ``[flow]``."""
-    num, lo = config["numerics"], config["losses"]
-    sources = [
-        LaserSource(laser, model.dx, model.bounds, model.device),
-        SurfaceLosses(lo["convection"], lo["emissivity"], lo["ambient"], model.dim, num["h_over_dx"], lo["melt_only"]),
-    ]
-    return Solver(model, solver_options(num), heat_sources=sources, flow=flow_options(config))
-
-
-def solver_options(num: dict) -> SolverOptions:
-    factors = TimeStepFactors(**{k: num[f"cfl_{k}"] for k in ("acoustic", "viscous", "capillary", "thermal")
-                                 if f"cfl_{k}" in num})
-    return SolverOptions(fixed_dt=num["dt"], max_dt=num["max_dt"], chunk=num["chunk"], factors=factors)
 
 
 @register

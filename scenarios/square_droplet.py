@@ -19,11 +19,12 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from warp_sph import Material, Model, Solver, SolverOptions, State, TimeStepFactors, lattice
+from warp_sph import Model, Solver, State, lattice
 from warp_sph.flow import FlowOptions
 from warp_sph.shapes import disc_of_rings
 
 from .base import Scenario, Simulation, register
+from .builders import material_from, solver_options
 
 __all__ = ["SquareDropletScenario", "circularity", "equivalent_radius", "laplace_pressure_theory"]
 
@@ -66,18 +67,6 @@ def circularity(position: np.ndarray, dim: int, dx: float) -> dict[str, float]:
             "surface_radius_m": float(outer.mean())}
 
 
-def material_of(table: dict) -> Material:
-    return Material(**table)
-
-
-def solver_options(num: dict) -> SolverOptions:
-    factors = TimeStepFactors(
-        acoustic=num["cfl_acoustic"], viscous=num["cfl_viscous"], capillary=num["cfl_capillary"],
-        thermal=num["cfl_thermal"],
-    )
-    return SolverOptions(max_dt=num["max_dt"], chunk=num["chunk"], factors=factors)
-
-
 @register
 class SquareDropletScenario(Scenario):
     name = "square-droplet"
@@ -103,7 +92,7 @@ class SquareDropletScenario(Scenario):
             positions = positions[np.linalg.norm(positions, axis=1) < radius]
             volumes = np.full(positions.shape[0], dx**3)
             radius = (3.0 * volumes.sum() / (4.0 * math.pi)) ** (1.0 / 3.0)
-        material = material_of(config["material"])
+        material = material_from(config)
         if not drop["temperature"] > material.liquidus:
             raise ValueError(f"droplet.temperature: {drop['temperature']} K is not above material.liquidus "
                              f"({material.liquidus} K), so the drop would not be liquid")

@@ -9,10 +9,7 @@ import numpy as np
 from warp_sph import (
     FLAG_DIRICHLET,
     FLAG_FIXED,
-    ConductivityProfile,
     DirichletTemperature,
-    LatentProfile,
-    Material,
     Model,
     Solver,
     SolverOptions,
@@ -21,6 +18,7 @@ from warp_sph import (
 )
 
 from .base import Scenario, Simulation, output_times, register
+from .builders import material_from
 
 __all__ = ["StefanScenario", "front_position", "stefan_exact"]
 
@@ -43,13 +41,6 @@ def front_position(x: np.ndarray, temperature: np.ndarray, melting_point: float)
         return float(x[0])
     t0, t1 = temperature[k - 1], temperature[k]
     return float(x[k - 1] + (x[k] - x[k - 1]) * (t0 - melting_point) / (t0 - t1))
-
-
-def material_from(config: dict) -> Material:
-    m = dict(config["material"])
-    m["latent_profile"] = LatentProfile[m["latent_profile"].upper()]
-    m["conductivity_profile"] = ConductivityProfile[m["conductivity_profile"].upper()]
-    return Material(**m)
 
 
 @register

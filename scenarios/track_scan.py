@@ -12,9 +12,8 @@ from warp_sph import FLAG_FIXED, Model, State
 from warp_sph.laser import ScanPath
 
 from .base import Scenario, Simulation, output_times, register
+from .builders import laser_from, laser_solver, material_from
 from .measure import statistics, track_profile
-from .spot_melt import laser_from, laser_solver
-from .stefan import material_from
 
 __all__ = ["TrackScanScenario", "load_bed"]
 
