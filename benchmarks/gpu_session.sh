@@ -5,6 +5,8 @@
 #   bench   sph-slm bench on cuda at 30k, 100k, 300k, 1M particles -> $OUT/bench_cuda.json
 #   spot    the spot-melt seed preset                              -> $OUT/spot_summary.json, PNG
 #   track   the track-scan seed preset, mono and uniform powders    -> $OUT/track_*_summary.json
+#           (track-mono, track-uniform: one of them; a run cut by TRACK_LIMIT_S resumes next time)
+#   compare sph-slm compare of the two track runs                   -> $OUT/track_comparison.json
 #   stefan  the Stefan seed preset and its 2D slab on cuda          -> $OUT/stefan_*.json
 # Results go to $OUT (at most 8 files come back per call); full run folders stay in /tmp/runs.
 set -uo pipefail
@@ -19,20 +21,26 @@ for step in "$@"; do
     tests)
       python3 -m pytest -q -x -p no:cacheprovider -k "cuda" tests/ 2>&1 | tail -15 ;;
     bench)
-      python3 -m scenarios bench --device cuda --out "$OUT/bench_cuda.json" ;;
+      python3 -m scenarios bench --device cuda --sizes ${BENCH_SIZES:-30000,100000,300000,500000,1000000} \
+        --steps ${BENCH_STEPS:-50} --out "$OUT/bench_cuda.json" ;;
     spot)
       python3 -m scenarios run spot-melt --preset seed --device cuda --out $runs/spot --force --quiet
       cp $runs/spot/summary.json "$OUT/spot_summary.json"
       cp $runs/spot/melt_pool.png "$OUT/spot_melt_pool.png" 2>/dev/null
       cp $runs/spot/temperature_section.png "$OUT/spot_temperature_section.png" 2>/dev/null ;;
-    track)
-      for psd in mono:25e-6 uniform:17e-6:25e-6; do
+    track|track-mono|track-uniform)
+      case $step in track-mono) psds="mono:25e-6" ;; track-uniform) psds="uniform:17e-6:25e-6" ;;
+        *) psds="mono:25e-6 uniform:17e-6:25e-6" ;; esac
+      for psd in $psds; do
         name=${psd%%:*}
-        python3 -m scenarios run track-scan --preset seed --device cuda --out $runs/track_$name --force --quiet \
-          --set powder.psd=$psd
-        cp $runs/track_$name/summary.json "$OUT/track_${name}_summary.json"
+        if [ -f $runs/track_$name/checkpoint.h5 ] && [ ! -f $runs/track_$name/summary.json ]; then
+          resume="--resume"; else resume="--force"; fi
+        timeout -s TERM ${TRACK_LIMIT_S:-3000} python3 -m scenarios run track-scan --preset seed --device cuda \
+          --out $runs/track_$name $resume --set powder.psd=$psd 2>&1 | tr '\r' '\n' | awk 'NR % 20 == 1 || /Error|error|exit|guard|wrote|width/'
+        cp $runs/track_$name/summary.json "$OUT/track_${name}_summary.json" 2>/dev/null
         cp $runs/track_$name/melt_track.png "$OUT/track_${name}_melt_track.png" 2>/dev/null
-      done
+      done ;;
+    compare)
       python3 -m scenarios compare $runs/track_mono $runs/track_uniform --out $runs/compare
       cp $runs/compare/comparison.json "$OUT/track_comparison.json" ;;
     stefan)

@@ -5,7 +5,9 @@ each requested particle count. A melt pool is seeded under the beam (particles w
 radii of it start above the liquidus), so every pass of the step does real work: neighbour list,
 marker, pressure, forces with surface tension and Marangoni, continuity, time-step reduction,
 leapfrog, heat with the laser and the losses, phase and clock. After ``--warmup`` steps (compile,
-first allocations) ``--steps`` steps are timed between device synchronisations.
+first allocations; on CUDA the graph capture) ``--steps`` steps are timed between device
+synchronisations. ``--paths list,query`` times the optimised step (Verlet list, CUDA graph) and the
+plain reference path (the hash grid queried in every pass) on the same case and prints the speed-up.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from warp_sph.runtime import resolve_device
 
 from .config import ConfigError
 
-__all__ = ["add_parser", "bench_case"]
+__all__ = ["add_parser", "bench_case", "seeded_case"]
 
 SEED_PARTICLES_AT_2UM = 501_090  # the seed bed (mono:25e-6, seed 0) sampled at dx = 2 um
 
@@ -36,34 +38,46 @@ def add_parser(subparsers) -> None:
                    help="comma-separated target particle counts (default 30000,100000,300000,1000000)")
     p.add_argument("--steps", type=int, default=50, help="timed steps per size (default 50)")
     p.add_argument("--warmup", type=int, default=10, help="untimed steps first (default 10)")
+    p.add_argument("--paths", default="list",
+                   help="comma-separated neighbour paths to time: list (optimised), query (plain reference); "
+                        "default list")
     p.set_defaults(func=_cmd_bench)
 
 
-def bench_case(target: int, device: str, steps: int, warmup: int) -> dict:
-    """Build the track-scan case with about ``target`` particles, time ``steps`` steps."""
+def seeded_case(target: int, device: str, path: str = "list", sets=()):
+    """The track-scan case (seed preset) sampled to about ``target`` particles, with a melt pool
+    seeded under the beam and the solver prepared: a ``runner.Simulation`` ready to step."""
     from .runner import RunRequest, prepare_run
 
     # the periodic bed needs whole lattice cells across 0.5 x 0.16 mm: dx = 20 um / k
     k = max(round(10.0 * (target / SEED_PARTICLES_AT_2UM) ** (1.0 / 3.0)), 1)
-    dx = 2.0e-5 / k
-    request = RunRequest("track-scan", device=device, preset="seed", sets=[("numerics.dx", dx)])
+    request = RunRequest("track-scan", device=device, preset="seed",
+                         sets=[("numerics.dx", 2.0e-5 / k), ("numerics.neighbors", path), *sets])
     sim = prepare_run(request)
-    state, solver, model = sim.state, sim.solver, sim.model
     _seed_melt_pool(sim, request.config)
-    solver.stop_time.fill_(1.0)
-    solver.prepare(state)
-    for _ in range(warmup):
-        solver.step(state)
+    sim.solver.stop_time.fill_(1.0)
+    sim.solver.prepare(sim.state)
+    return sim
+
+
+def bench_case(target: int, device: str, steps: int, warmup: int, path: str = "list") -> dict:
+    """Build the track-scan case with about ``target`` particles, time ``steps`` steps of the
+    neighbour ``path`` ("list" or "query")."""
+    sim = seeded_case(target, device, path)
+    state, solver, model = sim.state, sim.solver, sim.model
+    dx = model.dx
+    solver.run_steps(state, warmup)
     wp.synchronize_device(device)
     t0, s0 = state.clock()
     start = time.perf_counter()
-    for _ in range(steps):
-        solver.step(state)
+    solver.run_steps(state, steps)
     wp.synchronize_device(device)
     seconds = time.perf_counter() - start
     t1, s1 = state.clock()
     n = model.particle_count
     result = {
+        "path": path,
+        "cuda_graph": solver.uses_graph,
         "target_particles": target,
         "particle_count": int(n),
         "dx_m": dx,
@@ -72,6 +86,8 @@ def bench_case(target: int, device: str, steps: int, warmup: int) -> dict:
         "particle_steps_per_s": n * steps / seconds,
         "simulated_time_per_step_s": (t1 - t0) / max(s1 - s0, 1),
         "melt_particles": int(np.count_nonzero(state.phase.numpy() == 2)),
+        "mean_neighbors": float(solver.neighbors.count.numpy().mean()) if path == "list" else None,
+        "list_builds": solver.neighbors.builds,
     }
     if device.startswith("cuda"):
         result["peak_device_memory_bytes"] = int(wp.get_mempool_used_mem_high(device))
@@ -102,19 +118,30 @@ def _cmd_bench(args) -> int:
         raise ConfigError(f"--sizes {args.sizes}: each count must be between 1000 and 50000000")
     if args.steps < 1 or args.warmup < 0:
         raise ConfigError("--steps must be >= 1 and --warmup >= 0")
+    paths = [p.strip() for p in args.paths.split(",")]
+    if not paths or any(p not in ("list", "query") for p in paths):
+        raise ConfigError(f"--paths {args.paths}: expected a comma-separated choice of list, query")
     out = Path(args.out) if args.out else None
     if out is not None and out.is_dir():
         raise ConfigError(f"--out {out}: is a folder, expected a file name")
     name = wp.get_device(device).name if device.startswith("cuda") else platform.processor() or platform.machine()
     results = []
     print(f"track-scan step on {device} ({name}), {args.steps} timed steps after {args.warmup} warm-up steps")
-    print(f"{'particles':>10s} {'dx [um]':>8s} {'s/step':>10s} {'particle-steps/s':>17s} {'peak mem [MB]':>13s}")
+    print(f"{'path':>6s} {'particles':>10s} {'dx [um]':>8s} {'s/step':>10s} {'particle-steps/s':>17s} "
+          f"{'peak mem [MB]':>13s}")
     for target in sizes:
-        r = bench_case(target, device, args.steps, args.warmup)
-        results.append(r)
-        mem = r.get("peak_device_memory_bytes")
-        print(f"{r['particle_count']:10d} {r['dx_m'] * 1e6:8.3f} {r['seconds_per_step']:10.4g} "
-              f"{r['particle_steps_per_s']:17.4g} {'' if mem is None else f'{mem / 1e6:13.1f}'}", flush=True)
+        timed = {}
+        for path in paths:
+            r = bench_case(target, device, args.steps, args.warmup, path)
+            results.append(r)
+            timed[path] = r
+            mem = r.get("peak_device_memory_bytes")
+            print(f"{path:>6s} {r['particle_count']:10d} {r['dx_m'] * 1e6:8.3f} {r['seconds_per_step']:10.4g} "
+                  f"{r['particle_steps_per_s']:17.4g} {'' if mem is None else f'{mem / 1e6:13.1f}'}", flush=True)
+        if len(timed) == 2:
+            speedup = timed["query"]["seconds_per_step"] / timed["list"]["seconds_per_step"]
+            timed["list"]["speedup_over_query"] = speedup
+            print(f"{'':>6s} list is {speedup:.2f}x the plain grid-query path", flush=True)
     report = {"device": device, "device_name": name, "warp_version": wp.config.version, "results": results,
               "machine": platform.node(), "when": time.strftime("%Y-%m-%d %H:%M:%S")}
     if out is not None:

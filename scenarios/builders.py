@@ -36,10 +36,12 @@ def material_from(config: dict) -> Material:
 
 
 def solver_options(num: dict) -> SolverOptions:
-    """The ``[numerics]`` table: fixed ``dt`` (0 or absent: adaptive), ``max_dt``, ``chunk``, ``cfl_*``."""
+    """The ``[numerics]`` table: fixed ``dt`` (0 or absent: adaptive), ``max_dt``, ``chunk``, ``cfl_*``,
+    ``neighbors`` and ``cuda_graphs``."""
     factors = TimeStepFactors(**{k: num[f"cfl_{k}"] for k in ("acoustic", "viscous", "capillary", "thermal")
                                  if f"cfl_{k}" in num})
-    return SolverOptions(fixed_dt=num.get("dt", 0.0), max_dt=num["max_dt"], chunk=num["chunk"], factors=factors)
+    return SolverOptions(fixed_dt=num.get("dt", 0.0), max_dt=num["max_dt"], chunk=num["chunk"], factors=factors,
+                         neighbors=num.get("neighbors", "list"), graphs=num.get("cuda_graphs", True))
 
 
 def flow_options(config: dict) -> FlowOptions | None:

@@ -33,7 +33,7 @@ COMMON_DEFAULTS = Path(__file__).with_name("common.toml")
 RESUMABLE = (
     "numerics.dt", "numerics.max_dt", "numerics.cfl_acoustic", "numerics.cfl_viscous",
     "numerics.cfl_capillary", "numerics.cfl_thermal", "numerics.chunk", "numerics.max_neighbors",
-    "numerics.checkpoint_every_s", "numerics.checkpoint_every_steps", "guard.",
+    "numerics.neighbors", "numerics.cuda_graphs", "numerics.checkpoint_every_s", "numerics.checkpoint_every_steps", "guard.",
 )
 
 
@@ -103,6 +103,7 @@ RULES: dict[str, Rule] = {
     "numerics.cfl_thermal": Rule(**_POS, le=1.0),
     "numerics.max_neighbors": Rule(ge=0, le=4096),
     "numerics.chunk": Rule(ge=1, le=100000),
+    "numerics.neighbors": Rule(choices=("list", "query")),
     "numerics.rows": Rule(ge=1, le=100000),
     "numerics.checkpoint_every_s": Rule(**_POS, le=1.0e7, unit="s of wall time"),
     # materials

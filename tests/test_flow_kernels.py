@@ -105,10 +105,9 @@ def test_viscous_dissipation_is_nonnegative_and_equals_the_work_of_viscosity(dev
     model, st, solver, acc = viscous_acceleration(device, positions, velocity, period, 0.5)
     solver.heat_rate.zero_()
 
-    wp.launch(viscous_heating, dim=model.particle_count, device=device,
+    wp.launch(viscous_heating.listed, dim=model.particle_count, device=device,
               inputs=[solver.kernel, solver.flow_params, solver.material, model.flags, st.phase, st.position,
-                      solver.viscous_velocity, st.density, model.mass, solver.neighbors.count,
-                      solver.neighbors.index, solver.heat_rate])
+                      solver.viscous_velocity, st.density, model.mass, solver.neighbors.params, solver.heat_rate])
     phi = solver.heat_rate.numpy().astype(np.float64)
     mass = model.mass.numpy().astype(np.float64)
     assert phi.min() >= 0.0
@@ -174,10 +173,9 @@ def test_wall_pressure_extrapolates_hydrostatics(device):
                               flags=np.where(wall, FLAG_FIXED, 0).astype(np.int32), velocity=velocity,
                               density=np.full(len(positions), RHO))
     st.pressure.assign(wp.array(pressure.astype(np.float32), device=device))
-    wp.launch(wall_pressure_velocity, dim=model.particle_count, device=device,
+    wp.launch(wall_pressure_velocity.listed, dim=model.particle_count, device=device,
               inputs=[solver.kernel, solver.flow_params, model.flags, st.phase, st.position, st.velocity,
-                      st.density, solver.neighbors.count, solver.neighbors.index, st.pressure,
-                      solver.viscous_velocity])
+                      st.density, solver.neighbors.params, st.pressure, solver.viscous_velocity])
     near = wall & (positions[:, 1] > -2.0 * DX)
     np.testing.assert_allclose(st.pressure.numpy()[near], pressure[near], rtol=1e-5)
     np.testing.assert_allclose(solver.viscous_velocity.numpy()[near, 0], -0.01, rtol=1e-5)

@@ -12,8 +12,10 @@ at every step and blows up a weakly viscous melt. One force evaluation per step;
 antisymmetric forces change the total momentum only by round-off. Positions and densities are
 summed with Kahan compensation: near rest a step's displacement (u dt ≈ 1e-12 m at 1e-4 m/s and
 dt = 2e-8 s) is below the float32 spacing of a coordinate of 1e-4 m (7e-12 m) and would otherwise
-round away, freezing a creeping drop. Particles that do not move are skipped; ``moved`` records,
-in its element 0, whether any displacement exceeded half the neighbour skin.
+round away, freezing a creeping drop. Particles that do not move are skipped. The drift also keeps
+the neighbour list honest (``neighbors``): a particle farther than a quarter of the skin from where
+the list was built marks it ``stale`` (rebuilt before the next step), and one farther than half the
+skin sets ``moved``, a health flag: a pair may then have closed by more than the skin unlisted.
 """
 
 from __future__ import annotations
@@ -46,26 +48,31 @@ def drift(
     velocity: wp.array(dtype=wp.vec3),
     density_rate: wp.array(dtype=wp.float32),
     dt: wp.array(dtype=wp.float64),
-    half_skin: float,
+    reference: wp.array(dtype=wp.vec3),
+    skin: float,
     position: wp.array(dtype=wp.vec3),
     position_carry: wp.array(dtype=wp.vec3),
     density: wp.array(dtype=wp.float32),
     density_carry: wp.array(dtype=wp.float32),
+    stale: wp.array(dtype=wp.int32),
     moved: wp.array(dtype=wp.int32),
 ):
-    """r += dt u [m], ρ += dt dρ/dt [kg/m³] (compensated) for every moving particle."""
+    """r += dt u [m], ρ += dt dρ/dt [kg/m³] (compensated) for every moving particle; flags
+    displacements from ``reference`` [m] beyond skin/4 (``stale``) and skin/2 (``moved``)."""
     i = wp.tid()
     if not moves(flags[i], phase[i]):
         return
     h = float(dt[0])
-    step = h * velocity[i]
-    if wp.length(step) > half_skin:
-        wp.atomic_max(moved, 0, 1)
     x = position[i]
-    y = step - position_carry[i]
+    y = h * velocity[i] - position_carry[i]
     x_new = x + y
     position_carry[i] = (x_new - x) - y
     position[i] = x_new
+    shift = wp.length(x_new - reference[i])
+    if shift > 0.25 * skin:
+        stale[0] = 1
+        if shift > 0.5 * skin:
+            moved[0] = 1
     rho = density[i]
     z = h * density_rate[i] - density_carry[i]
     rho_new = rho + z

@@ -8,6 +8,14 @@ axis uses exactly ``L / cell`` cells, and displacements along it take the minimu
 The list is stored column-major, ``index[k, i]`` the k-th neighbour of particle i (shape
 [max_neighbors, particle_count]), so that neighbouring GPU threads read neighbouring memory. A
 particle is not its own neighbour: sums that need the self term add it explicitly.
+
+Pair kernels take a :class:`Neighbors` and come in two variants (:class:`PairKernel`): ``listed``
+walks the list, ``queried`` asks the hash grid itself in every pass (the plain reference path of
+``SolverOptions.neighbors = "query"``). Both visit the neighbours in the same order (the list is
+written in the grid's query order), so with a list rebuilt from the same grid they give identical
+sums. With a skin the list is a Verlet list: :meth:`NeighborList.build` remembers the positions, and
+the drift marks it stale once a particle has moved a quarter of the skin since then
+(``integrator.drift``); a pair then closes by at most half the skin before the rebuild.
 """
 
 from __future__ import annotations
@@ -17,7 +25,31 @@ import math
 import numpy as np
 import warp as wp
 
-__all__ = ["NeighborList", "default_max_neighbors", "minimum_image"]
+__all__ = ["NeighborList", "Neighbors", "PairKernel", "default_max_neighbors", "minimum_image"]
+
+
+@wp.struct
+class Neighbors:
+    """What a pair kernel reads to find the neighbours of particle i: the list (``count[i]`` entries
+    ``index[k, i]``) and the hash grid with its search radius [m] for the queried variant."""
+
+    count: wp.array(dtype=wp.int32)
+    index: wp.array2d(dtype=wp.int32)
+    grid: wp.uint64
+    radius: float
+
+
+class PairKernel:
+    """A pair kernel in both neighbour modes: ``make(query)`` returns the Warp kernel that walks the
+    list (query False) or queries the hash grid (query True); the two share the pair term."""
+
+    def __init__(self, make):
+        self.listed = make(False)
+        self.queried = make(True)
+        self.__doc__ = self.listed.func.__doc__
+
+    def variant(self, query: bool):
+        return self.queried if query else self.listed
 
 
 @wp.func
@@ -41,16 +73,18 @@ def _build_list(
     count: wp.array(dtype=wp.int32),
     index: wp.array2d(dtype=wp.int32),
     overflow: wp.array(dtype=wp.int32),
+    builds: wp.array(dtype=wp.int32),
 ):
     tid = wp.tid()
+    if tid == 0:
+        builds[0] = builds[0] + 1
     i = wp.hash_grid_point_id(grid, tid)
     xi = x[i]
-    r2 = radius * radius
     n = int(0)
     for j in wp.hash_grid_query(grid, xi, radius):
         if j != i:
             d = minimum_image(xi - x[j], period)
-            if wp.dot(d, d) < r2:
+            if wp.length(d) < radius:  # the pair kernels' own test: no pair on the edge differs
                 if n < max_neighbors:
                     index[n, i] = j
                 n += 1
@@ -113,17 +147,39 @@ class NeighborList:
         self.count = wp.zeros(self.particle_count, dtype=wp.int32, device=device)
         self.index = wp.zeros((self.max_neighbors, self.particle_count), dtype=wp.int32, device=device)
         self.overflow = wp.zeros(1, dtype=wp.int32, device=device)
+        self.build_count = wp.zeros(1, dtype=wp.int32, device=device)
+        self.reference = wp.zeros(self.particle_count, dtype=wp.vec3, device=device)
+        """Positions [m] at the last build, shape [N] (the drift measures displacements from them)."""
+        self.stale = wp.ones(1, dtype=wp.int32, device=device)
+        """1 while the list must be rebuilt before its next use (set by the drift), else 0."""
+        self.params = Neighbors()
+        self.params.count, self.params.index = self.count, self.index
+        self.params.grid, self.params.radius = self.grid.id, self.radius
+
+    def build_grid(self, x: wp.array) -> None:
+        """Sort positions ``x`` [m] (shape [N] of vec3) into the hash grid only (the queried path);
+        remember them."""
+        self.grid.build(x, self.cell)
+        wp.copy(self.reference, x)
+        self.stale.zero_()
 
     def build(self, x: wp.array) -> None:
-        """Rebuild the grid and the list for positions ``x`` [m], shape [N] of vec3."""
+        """Rebuild the grid and the list for positions ``x`` [m], shape [N] of vec3; remember them."""
         self.grid.build(x, self.cell)
         wp.launch(
             _build_list,
             dim=self.particle_count,
             inputs=[self.grid.id, x, self.radius, self.period, self.max_neighbors],
-            outputs=[self.count, self.index, self.overflow],
+            outputs=[self.count, self.index, self.overflow, self.build_count],
             device=self.device,
         )
+        wp.copy(self.reference, x)
+        self.stale.zero_()
+
+    @property
+    def builds(self) -> int:
+        """How many times the list has been built (counted on the device; syncs)."""
+        return int(self.build_count.numpy()[0])
 
     def overflowed(self) -> int:
         """The largest neighbour count seen beyond ``max_neighbors`` since creation (0 if none); syncs."""

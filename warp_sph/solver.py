@@ -13,6 +13,7 @@ synchronises with the host or allocates, and a chunk of steps can be captured in
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 
 import warp as wp
@@ -38,6 +39,8 @@ from .timestep import TimeStepFactors, TimeStepParams, advance_clock, finish_ste
 
 __all__ = ["Solver", "SolverOptions"]
 
+_log = logging.getLogger(__name__)
+
 
 @dataclasses.dataclass(frozen=True)
 class SolverOptions:
@@ -49,6 +52,11 @@ class SolverOptions:
         factors: safety factors of the four stability criteria.
         max_neighbors: neighbour list width (None: twice the lattice count inside the search radius).
         chunk: steps between host synchronisations in :meth:`Solver.advance`.
+        neighbors: "list" (the default: a Verlet list with the flow's skin, rebuilt when a particle
+            has moved a quarter of it, walked by every pair pass) or "query" (the plain reference
+            path: the hash grid rebuilt every step and queried anew in every pass).
+        graphs: on CUDA, replay each step from a CUDA graph (captured on the first step of
+            :meth:`Solver.advance`); False launches every kernel from Python.
     """
 
     fixed_dt: float = 0.0
@@ -56,6 +64,12 @@ class SolverOptions:
     factors: TimeStepFactors = dataclasses.field(default_factory=TimeStepFactors)
     max_neighbors: int | None = None
     chunk: int = 200
+    neighbors: str = "list"
+    graphs: bool = True
+
+    def __post_init__(self):
+        if self.neighbors not in ("list", "query"):
+            raise ValueError(f"neighbors: expected 'list' or 'query', got {self.neighbors!r}")
 
 
 class Solver:
@@ -107,7 +121,10 @@ class Solver:
         if flow is not None:
             self._init_flow(flow)
         self.dt_params = self._time_step_params()
+        self._query = options.neighbors == "query"
         self._neighbors_current = False
+        self._graph = None
+        self._graph_key = None
 
     def _init_flow(self, flow: FlowOptions) -> None:
         m, n, device = self.model, self.model.particle_count, self.model.device
@@ -158,22 +175,38 @@ class Solver:
         wp.launch(kernel, dim=dim or self.model.particle_count, inputs=inputs, device=self.model.device)
 
     def _pairs(self):
-        return [self.neighbors.count, self.neighbors.index]
+        return [self.neighbors.params]
+
+    def _launch_pairs(self, kernel, inputs):
+        """Launch a ``neighbors.PairKernel`` in the solver's neighbour mode."""
+        self._launch(kernel.variant(self._query), inputs)
 
     # --- the terms of one step -------------------------------------------------------------------
 
     def find_neighbors(self, state: State) -> None:
-        """Neighbour lists: every step when particles move (radius 2h plus the skin), else once,
-        together with the marker."""
-        if self.flow is not None or not self._neighbors_current:
-            self.neighbors.build(state.position)
-            if self.flow is None:
+        """Neighbours within 2h plus the skin. Without the flow the particles never move: the list
+        (or grid) is built once, with the marker. With it, the list is rebuilt when the drift has
+        marked it stale (decided on the device: ``wp.capture_if``), the reference path's grid every
+        step."""
+        if self.flow is None:
+            if not self._neighbors_current:
+                self._build_neighbors(state)
                 self.surface_marker(state)
-            self._neighbors_current = True
+                self._neighbors_current = True
+        elif self._query:
+            self._build_neighbors(state)
+        else:
+            wp.capture_if(self.neighbors.stale, on_true=lambda: self._build_neighbors(state))
+
+    def _build_neighbors(self, state: State) -> None:
+        if self._query:
+            self.neighbors.build_grid(state.position)
+        else:
+            self.neighbors.build(state.position)
 
     def surface_marker(self, state: State) -> None:
         """C, ∇C and the surface flag R (``equations.marker``)."""
-        self._launch(
+        self._launch_pairs(
             surface_marker,
             [self.kernel, SURFACE_THRESHOLD, state.position, state.density, self.model.mass, *self._pairs(),
              state.color, state.color_gradient, state.surface],
@@ -186,7 +219,7 @@ class Solver:
             equation_of_state,
             [fp, self.material, m.flags, state.phase, state.density, state.temperature, state.pressure],
         )
-        self._launch(
+        self._launch_pairs(
             wall_pressure_velocity,
             [self.kernel, fp, m.flags, state.phase, state.position, state.velocity, state.density,
              *self._pairs(), state.pressure, self.viscous_velocity],
@@ -195,19 +228,19 @@ class Solver:
     def forces(self, state: State) -> None:
         """Accelerations: pressure gradient, Morris viscosity, gravity, then the surface force."""
         m, fp = self.model, self.flow_params
-        self._launch(
+        self._launch_pairs(
             momentum,
             [self.kernel, fp, self.material, m.flags, state.phase, state.position, self.viscous_velocity,
              state.density, state.pressure, m.mass, *self._pairs(), self.acceleration],
         )
         if self.flow.surface_tension is not None:
             if self.flow.delta == SurfaceDelta.LOCAL:
-                self._launch(
+                self._launch_pairs(
                     surface_delta_density,
                     [self.kernel, fp, m.flags, state.phase, state.surface, state.position, state.density,
                      m.mass, state.color_gradient, *self._pairs(), self.delta_density],
                 )
-            self._launch(
+            self._launch_pairs(
                 surface_force,
                 [self.kernel, fp, self.surface_tension, m.flags, state.phase, state.surface, state.position,
                  state.density, m.mass, state.temperature, state.color, state.color_gradient,
@@ -216,7 +249,7 @@ class Solver:
 
     def continuity(self, state: State) -> None:
         """dρ/dt of the melt, from the current velocities."""
-        self._launch(
+        self._launch_pairs(
             continuity,
             [self.kernel, self.model.flags, state.phase, state.position, state.velocity, state.density,
              self.model.mass, *self._pairs(), self.density_rate],
@@ -230,20 +263,21 @@ class Solver:
         self.continuity(state)
         self._launch(
             drift,
-            [m.flags, state.phase, state.velocity, self.density_rate, state.dt, 0.5 * self.flow_params.skin,
-             state.position, self.position_carry, state.density, self.density_carry, self.moved_too_far],
+            [m.flags, state.phase, state.velocity, self.density_rate, state.dt, self.neighbors.reference,
+             self.flow_params.skin, state.position, self.position_carry, state.density, self.density_carry,
+             self.neighbors.stale, self.moved_too_far],
         )
 
     def heat_rates(self, state: State) -> None:
         """q_i [W/kg]: conduction, viscous dissipation (with the flow), then the sources' heating and
         losses."""
-        self._launch(
+        self._launch_pairs(
             conduction,
             [self.kernel, self.material, state.position, state.temperature, state.density,
              self.model.mass, *self._pairs(), self.heat_rate],
         )
         if self.flow is not None and self.flow.viscous_dissipation and self.model.material.viscosity > 0.0:
-            self._launch(
+            self._launch_pairs(
                 viscous_heating,
                 [self.kernel, self.flow_params, self.material, self.model.flags, state.phase, state.position,
                  self.viscous_velocity, state.density, self.model.mass, *self._pairs(), self.heat_rate],
@@ -320,6 +354,12 @@ class Solver:
         if self.flow is not None:
             self._launch(phase_from_temperature, [self.material, state.temperature, state.phase])
             self.update_phase(state)
+            self.neighbors.stale.fill_(1)  # the positions may have been set from outside
+
+    @property
+    def uses_graph(self) -> bool:
+        """True while :meth:`run_steps` replays a captured CUDA graph."""
+        return self._graph is not None
 
     def health(self) -> dict[str, int]:
         """Device flags, read at output time (syncs): the largest neighbour count beyond the list's
@@ -347,5 +387,40 @@ class Solver:
             last_dt = float(state.dt.numpy()[0])
             if last_dt > 0.0:
                 steps = min(steps, max(1, math.ceil(1.05 * (stop_time - time) / last_dt) + 1))
-            for _ in range(steps):
+            self.run_steps(state, steps)
+
+    def run_steps(self, state: State, steps: int) -> None:
+        """``steps`` steps (no host synchronisation): on CUDA replayed from a graph of one step where
+        that is possible, else launched one kernel at a time. The graph is captured for one state,
+        set of heat sources and monitors, and recaptured when they change; a first step runs
+        eagerly before each capture (it loads the modules and makes the grid's first allocations).
+        Call :meth:`prepare` first, as :meth:`advance` does."""
+        done = self._capture(state) if steps >= 2 else 0
+        for _ in range(steps - done):
+            if self._graph is not None:
+                wp.capture_launch(self._graph)
+            else:
                 self.step(state)
+
+    def _capture(self, state: State) -> int:
+        """Make ``self._graph`` the graph of one step for ``state``, or None where there is none;
+        returns the steps this took."""
+        device = wp.get_device(self.model.device)
+        if not (self.options.graphs and device.is_cuda) or self._graph_key == "failed":
+            self._graph = None
+            return 0
+        key = (id(state), tuple(map(id, self.heat_sources)), tuple(map(id, self.monitors)))
+        if key == self._graph_key:
+            return 0
+        self._graph = None
+        self.step(state)
+        try:
+            with wp.ScopedCapture(device=device, force_module_load=False) as capture:
+                self.step(state)
+        except RuntimeError as error:  # e.g. a driver without conditional graph nodes
+            _log.warning("CUDA graph capture failed (%s); launching kernels one by one", error)
+            self._graph_key = "failed"
+            return 1
+        self._graph, self._graph_key = capture.graph, key
+        wp.capture_launch(self._graph)  # the captured step has not run yet
+        return 2

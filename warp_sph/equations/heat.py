@@ -19,42 +19,63 @@ import warp as wp
 
 from ..materials import MaterialParams, conductivity, enthalpy64, phase_of, temperature_of_enthalpy64
 from ..model import FLAG_DIRICHLET, KernelParams
-from ..neighbors import minimum_image
+from ..neighbors import Neighbors, PairKernel, minimum_image
 from ..smoothing import cubic_grad
 
 __all__ = ["advance_temperature", "apply_dirichlet", "conduction"]
 
 
-@wp.kernel
-def conduction(
-    kp: KernelParams,
-    mat: MaterialParams,
-    x: wp.array(dtype=wp.vec3),
-    temperature: wp.array(dtype=wp.float32),
-    density: wp.array(dtype=wp.float32),
-    mass: wp.array(dtype=wp.float32),
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array2d(dtype=wp.int32),
-    heat_rate: wp.array(dtype=wp.float32),
+@wp.func
+def _conduction_pair(
+    kp: KernelParams, mat: MaterialParams, x: wp.array(dtype=wp.vec3), temperature: wp.array(dtype=wp.float32),
+    density: wp.array(dtype=wp.float32), mass: wp.array(dtype=wp.float32), xi: wp.vec3, ti: float, chi_i: float,
+    rho_i: float, j: int,
 ):
-    """Write the conduction heating rate [W/kg] of every particle to ``heat_rate`` (overwrites)."""
-    i = wp.tid()
-    xi = x[i]
-    ti = temperature[i]
-    chi_i = conductivity(mat, ti)
-    rho_i = density[i]
-    acc = float(0.0)
-    for k in range(nbr_count[i]):
-        j = nbr_index[k, i]
-        d = minimum_image(xi - x[j], kp.period)
-        r = wp.length(d)
-        if r < kp.support:
-            tj = temperature[j]
-            chi_j = conductivity(mat, tj)
-            chi_ij = 4.0 * chi_i * chi_j / (chi_i + chi_j)
-            grad = cubic_grad(d, r, kp.inv_h, kp.norm)
-            acc += mass[j] / (rho_i * density[j]) * chi_ij * (ti - tj) * wp.dot(d, grad) / (r * r + kp.eta2)
-    heat_rate[i] = acc * kp.laplacian_scale
+    """Particle j's term of the conduction sum of particle i (0 beyond the support)."""
+    d = minimum_image(xi - x[j], kp.period)
+    r = wp.length(d)
+    if r < kp.support:
+        tj = temperature[j]
+        chi_j = conductivity(mat, tj)
+        chi_ij = 4.0 * chi_i * chi_j / (chi_i + chi_j)
+        grad = cubic_grad(d, r, kp.inv_h, kp.norm)
+        return mass[j] / (rho_i * density[j]) * chi_ij * (ti - tj) * wp.dot(d, grad) / (r * r + kp.eta2)
+    return 0.0
+
+
+def _make_conduction(query: bool):
+    @wp.kernel
+    def conduction(
+        kp: KernelParams,
+        mat: MaterialParams,
+        x: wp.array(dtype=wp.vec3),
+        temperature: wp.array(dtype=wp.float32),
+        density: wp.array(dtype=wp.float32),
+        mass: wp.array(dtype=wp.float32),
+        nb: Neighbors,
+        heat_rate: wp.array(dtype=wp.float32),
+    ):
+        """Write the conduction heating rate [W/kg] of every particle to ``heat_rate`` (overwrites)."""
+        i = wp.tid()
+        xi = x[i]
+        ti = temperature[i]
+        chi_i = conductivity(mat, ti)
+        rho_i = density[i]
+        acc = float(0.0)
+        if wp.static(query):
+            for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
+                if j != i:
+                    acc += _conduction_pair(kp, mat, x, temperature, density, mass, xi, ti, chi_i, rho_i, j)
+        else:
+            for k in range(nb.count[i]):
+                acc += _conduction_pair(kp, mat, x, temperature, density, mass, xi, ti, chi_i, rho_i,
+                                        nb.index[k, i])
+        heat_rate[i] = acc * kp.laplacian_scale
+
+    return conduction
+
+
+conduction = PairKernel(_make_conduction)
 
 
 @wp.kernel

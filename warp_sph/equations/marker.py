@@ -12,7 +12,7 @@ from __future__ import annotations
 import warp as wp
 
 from ..model import KernelParams
-from ..neighbors import minimum_image
+from ..neighbors import Neighbors, PairKernel, minimum_image
 from ..smoothing import cubic_grad, cubic_w
 
 __all__ = ["SURFACE_THRESHOLD", "surface_marker"]
@@ -20,38 +20,63 @@ __all__ = ["SURFACE_THRESHOLD", "surface_marker"]
 SURFACE_THRESHOLD = 0.95
 
 
-@wp.kernel
-def surface_marker(
-    kp: KernelParams,
-    threshold: float,
-    x: wp.array(dtype=wp.vec3),
-    density: wp.array(dtype=wp.float32),
-    mass: wp.array(dtype=wp.float32),
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array2d(dtype=wp.int32),
-    color: wp.array(dtype=wp.float32),
-    color_gradient: wp.array(dtype=wp.vec3),
-    surface: wp.array(dtype=wp.int8),
-):
-    """Write C, ∇C and the surface flag of every particle."""
-    i = wp.tid()
-    xi = x[i]
-    c = mass[i] / density[i] * cubic_w(0.0, kp.inv_h, kp.norm)
-    g = wp.vec3(0.0, 0.0, 0.0)
-    for k in range(nbr_count[i]):
-        j = nbr_index[k, i]
-        d = minimum_image(xi - x[j], kp.period)
-        r = wp.length(d)
-        if r < kp.support:
-            v = mass[j] / density[j]
-            c += v * cubic_w(r, kp.inv_h, kp.norm)
-            g += v * cubic_grad(d, r, kp.inv_h, kp.norm)
-    color[i] = c
-    color_gradient[i] = g
-    if c <= threshold:
-        surface[i] = wp.int8(1)
-    else:
-        surface[i] = wp.int8(0)
+@wp.struct
+class _ColourSum:
+    c: float
+    g: wp.vec3
+
+
+@wp.func
+def _marker_pair(kp: KernelParams, x: wp.array(dtype=wp.vec3), density: wp.array(dtype=wp.float32),
+                 mass: wp.array(dtype=wp.float32), xi: wp.vec3, acc: _ColourSum, j: int):
+    """acc plus particle j's terms of C_i and ∇C_i."""
+    d = minimum_image(xi - x[j], kp.period)
+    r = wp.length(d)
+    out = acc
+    if r < kp.support:
+        v = mass[j] / density[j]
+        out.c = acc.c + v * cubic_w(r, kp.inv_h, kp.norm)
+        out.g = acc.g + v * cubic_grad(d, r, kp.inv_h, kp.norm)
+    return out
+
+
+def _make_surface_marker(query: bool):
+    @wp.kernel
+    def surface_marker(
+        kp: KernelParams,
+        threshold: float,
+        x: wp.array(dtype=wp.vec3),
+        density: wp.array(dtype=wp.float32),
+        mass: wp.array(dtype=wp.float32),
+        nb: Neighbors,
+        color: wp.array(dtype=wp.float32),
+        color_gradient: wp.array(dtype=wp.vec3),
+        surface: wp.array(dtype=wp.int8),
+    ):
+        """Write C, ∇C and the surface flag of every particle."""
+        i = wp.tid()
+        xi = x[i]
+        acc = _ColourSum()
+        acc.c = mass[i] / density[i] * cubic_w(0.0, kp.inv_h, kp.norm)
+        acc.g = wp.vec3(0.0, 0.0, 0.0)
+        if wp.static(query):
+            for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
+                if j != i:
+                    acc = _marker_pair(kp, x, density, mass, xi, acc, j)
+        else:
+            for k in range(nb.count[i]):
+                acc = _marker_pair(kp, x, density, mass, xi, acc, nb.index[k, i])
+        color[i] = acc.c
+        color_gradient[i] = acc.g
+        if acc.c <= threshold:
+            surface[i] = wp.int8(1)
+        else:
+            surface[i] = wp.int8(0)
+
+    return surface_marker
+
+
+surface_marker = PairKernel(_make_surface_marker)
 
 
 def surface_delta_normalisation(dim: int, h_over_dx: float, threshold: float = SURFACE_THRESHOLD) -> float:

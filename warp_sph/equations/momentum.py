@@ -25,7 +25,7 @@ import warp as wp
 from ..flow import FlowParams
 from ..materials import MaterialParams
 from ..model import KernelParams
-from ..neighbors import minimum_image
+from ..neighbors import Neighbors, PairKernel, minimum_image
 from ..smoothing import cubic_dwdr_numpy, cubic_grad
 from .phase import moves
 
@@ -57,41 +57,71 @@ def morris_pair(
     return mj * mu_sum / (rho_i * rho_j) * wp.dot(d, grad) / (r * r + eta2) * uij
 
 
-@wp.kernel
-def momentum(
-    kp: KernelParams,
-    fp: FlowParams,
-    mat: MaterialParams,
-    flags: wp.array(dtype=wp.int32),
-    phase: wp.array(dtype=wp.int8),
-    x: wp.array(dtype=wp.vec3),
-    viscous_velocity: wp.array(dtype=wp.vec3),
-    density: wp.array(dtype=wp.float32),
-    pressure: wp.array(dtype=wp.float32),
-    mass: wp.array(dtype=wp.float32),
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array2d(dtype=wp.int32),
-    acceleration: wp.array(dtype=wp.vec3),
-):
-    """Write the acceleration [m/s²] from pressure, viscosity and gravity (overwrites)."""
-    i = wp.tid()
-    if not moves(flags[i], phase[i]):
-        acceleration[i] = wp.vec3(0.0, 0.0, 0.0)
-        return
-    xi = x[i]
-    ui = viscous_velocity[i]
-    rho_i = density[i]
-    pi = pressure[i]
-    mu_sum = 2.0 * mat.viscosity
-    a_p = wp.vec3(0.0, 0.0, 0.0)
-    a_v = wp.vec3(0.0, 0.0, 0.0)
-    for k in range(nbr_count[i]):
-        j = nbr_index[k, i]
-        d = minimum_image(xi - x[j], kp.period)
-        r = wp.length(d)
-        if r < kp.support:
-            grad = cubic_grad(d, r, kp.inv_h, kp.norm)
-            rho_j = density[j]
-            a_p += pressure_pair(mass[j], pi, pressure[j], rho_i, rho_j, grad)
-            a_v += morris_pair(mass[j], mu_sum, rho_i, rho_j, ui - viscous_velocity[j], d, r, grad, kp.eta2)
-    acceleration[i] = fp.pressure_scale * a_p + fp.viscous_scale * a_v + fp.gravity
+@wp.struct
+class _Acceleration:
+    pressure: wp.vec3
+    viscous: wp.vec3
+
+
+@wp.func
+def _momentum_pair(kp: KernelParams, x: wp.array(dtype=wp.vec3), viscous_velocity: wp.array(dtype=wp.vec3),
+                   density: wp.array(dtype=wp.float32), pressure: wp.array(dtype=wp.float32),
+                   mass: wp.array(dtype=wp.float32), xi: wp.vec3, ui: wp.vec3, rho_i: float, pi: float,
+                   mu_sum: float, acc: _Acceleration, j: int):
+    """acc plus particle j's pressure and viscous terms [m/s²]."""
+    d = minimum_image(xi - x[j], kp.period)
+    r = wp.length(d)
+    out = acc
+    if r < kp.support:
+        grad = cubic_grad(d, r, kp.inv_h, kp.norm)
+        rho_j = density[j]
+        out.pressure = acc.pressure + pressure_pair(mass[j], pi, pressure[j], rho_i, rho_j, grad)
+        out.viscous = acc.viscous + morris_pair(mass[j], mu_sum, rho_i, rho_j, ui - viscous_velocity[j], d, r,
+                                                grad, kp.eta2)
+    return out
+
+
+def _make_momentum(query: bool):
+    @wp.kernel
+    def momentum(
+        kp: KernelParams,
+        fp: FlowParams,
+        mat: MaterialParams,
+        flags: wp.array(dtype=wp.int32),
+        phase: wp.array(dtype=wp.int8),
+        x: wp.array(dtype=wp.vec3),
+        viscous_velocity: wp.array(dtype=wp.vec3),
+        density: wp.array(dtype=wp.float32),
+        pressure: wp.array(dtype=wp.float32),
+        mass: wp.array(dtype=wp.float32),
+        nb: Neighbors,
+        acceleration: wp.array(dtype=wp.vec3),
+    ):
+        """Write the acceleration [m/s²] from pressure, viscosity and gravity (overwrites)."""
+        i = wp.tid()
+        if not moves(flags[i], phase[i]):
+            acceleration[i] = wp.vec3(0.0, 0.0, 0.0)
+            return
+        xi = x[i]
+        ui = viscous_velocity[i]
+        rho_i = density[i]
+        pi = pressure[i]
+        mu_sum = 2.0 * mat.viscosity
+        acc = _Acceleration()
+        acc.pressure = wp.vec3(0.0, 0.0, 0.0)
+        acc.viscous = wp.vec3(0.0, 0.0, 0.0)
+        if wp.static(query):
+            for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
+                if j != i:
+                    acc = _momentum_pair(kp, x, viscous_velocity, density, pressure, mass, xi, ui, rho_i, pi,
+                                         mu_sum, acc, j)
+        else:
+            for k in range(nb.count[i]):
+                acc = _momentum_pair(kp, x, viscous_velocity, density, pressure, mass, xi, ui, rho_i, pi,
+                                     mu_sum, acc, nb.index[k, i])
+        acceleration[i] = fp.pressure_scale * acc.pressure + fp.viscous_scale * acc.viscous + fp.gravity
+
+    return momentum
+
+
+momentum = PairKernel(_make_momentum)

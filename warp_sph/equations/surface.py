@@ -33,7 +33,7 @@ import warp as wp
 
 from ..flow import FlowParams
 from ..model import KernelParams
-from ..neighbors import minimum_image
+from ..neighbors import Neighbors, PairKernel, minimum_image
 from ..smoothing import cubic_grad, cubic_w, cubic_w_numpy, kernel_normalisation
 from ..surface_tension import SurfaceTensionParams, surface_tension, surface_tension_slope
 from .phase import moves
@@ -54,114 +54,169 @@ def surface_kernel_norm(dim: int, h: float, dx: float) -> float:
     return kernel_normalisation(dim - 1, h) / lattice_sum
 
 
-@wp.kernel
-def surface_delta_density(
-    kp: KernelParams,
-    fp: FlowParams,
-    flags: wp.array(dtype=wp.int32),
-    phase: wp.array(dtype=wp.int8),
-    surface: wp.array(dtype=wp.int8),
-    x: wp.array(dtype=wp.vec3),
-    density: wp.array(dtype=wp.float32),
-    mass: wp.array(dtype=wp.float32),
-    color_gradient: wp.array(dtype=wp.vec3),
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array2d(dtype=wp.int32),
-    delta_density: wp.array(dtype=wp.float32),
-):
-    """Write s_i = Σ_j V_j |∇C_j| w(r_ij,t) (dimensionless; self term included) of every moving
-    surface particle, 0 elsewhere."""
-    i = wp.tid()
-    delta_density[i] = 0.0
-    if not moves(flags[i], phase[i]) or surface[i] == wp.int8(0):
-        return
-    gi = color_gradient[i]
-    gl = wp.length(gi)
-    if gl <= 0.0:
-        return
-    ni = gi / gl
-    xi = x[i]
-    acc = mass[i] / density[i] * gl * cubic_w(0.0, kp.inv_h, fp.surface_norm)
-    for k in range(nbr_count[i]):
-        j = nbr_index[k, i]
-        if surface[j] != wp.int8(0) and moves(flags[j], phase[j]):
-            d = minimum_image(xi - x[j], kp.period)
-            if wp.length(d) < kp.support:
-                tangential = wp.length(d - ni * wp.dot(ni, d))
-                acc += mass[j] / density[j] * wp.length(color_gradient[j]) * cubic_w(tangential, kp.inv_h,
-                                                                                      fp.surface_norm)
-    delta_density[i] = acc
-
-
-@wp.kernel
-def surface_force(
-    kp: KernelParams,
-    fp: FlowParams,
-    st: SurfaceTensionParams,
-    flags: wp.array(dtype=wp.int32),
-    phase: wp.array(dtype=wp.int8),
-    surface: wp.array(dtype=wp.int8),
-    x: wp.array(dtype=wp.vec3),
-    density: wp.array(dtype=wp.float32),
-    mass: wp.array(dtype=wp.float32),
-    temperature: wp.array(dtype=wp.float32),
-    color: wp.array(dtype=wp.float32),
-    color_gradient: wp.array(dtype=wp.vec3),
-    delta_density: wp.array(dtype=wp.float32),
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array2d(dtype=wp.int32),
-    acceleration: wp.array(dtype=wp.vec3),
-    curvature: wp.array(dtype=wp.float32),
-):
-    """Add F_i/ρ_i [m/s²] to ``acceleration`` of moving surface particles; write κ_i [1/m] (0 off
-    the surface) to ``curvature``."""
-    i = wp.tid()
-    curvature[i] = 0.0
-    if not moves(flags[i], phase[i]) or surface[i] == wp.int8(0):
-        return
-    gi = color_gradient[i]
-    gl = wp.length(gi)
-    if gl <= 0.0:
-        return
-    ni = gi / gl
-    xi = x[i]
-    ti = temperature[i]
-    normaliser = mass[i] / density[i] * cubic_w(0.0, kp.inv_h, kp.norm)
-    div = wp.float32(0.0)
-    grad_t = wp.vec3(0.0, 0.0, 0.0)
-    m_surf = wp.mat33(0.0)
-    m_all = wp.mat33(0.0)
-    for k in range(nbr_count[i]):
-        j = nbr_index[k, i]
+@wp.func
+def _delta_density_pair(kp: KernelParams, fp: FlowParams, flags: wp.array(dtype=wp.int32),
+                        phase: wp.array(dtype=wp.int8), surface: wp.array(dtype=wp.int8), x: wp.array(dtype=wp.vec3),
+                        density: wp.array(dtype=wp.float32), mass: wp.array(dtype=wp.float32),
+                        color_gradient: wp.array(dtype=wp.vec3), xi: wp.vec3, ni: wp.vec3, j: int):
+    """Particle j's term V_j |∇C_j| w(r_ij,t) of s_i, if j is a moving surface particle."""
+    if surface[j] != wp.int8(0) and moves(flags[j], phase[j]):
         d = minimum_image(xi - x[j], kp.period)
-        r = wp.length(d)
-        if r < kp.support:
-            vj = mass[j] / density[j]
-            grad = cubic_grad(d, r, kp.inv_h, kp.norm)
-            moment = -vj * wp.outer(d, grad)
-            grad_t += vj * (temperature[j] - ti) * grad
-            m_all += moment
-            if surface[j] != wp.int8(0) and moves(flags[j], phase[j]):
-                gj = color_gradient[j]
-                lj = wp.length(gj)
-                if lj > 0.0:
-                    div += vj * wp.dot(gj / lj - ni, grad)
-                normaliser += vj * cubic_w(r, kp.inv_h, kp.norm)
-                m_surf += moment
-    if fp.curvature == 1:
-        tangential_surf = (wp.trace(m_surf) - wp.dot(ni, m_surf * ni)) / (fp.dim - 1.0)
-        tangential_all = (wp.trace(m_all) - wp.dot(ni, m_all * ni)) / (fp.dim - 1.0)
-        kappa = -div / wp.max(tangential_surf, 1.0e-6)
-        grad_t = grad_t / wp.max(tangential_all, 1.0e-6)
-    else:
-        kappa = -div / normaliser
-        grad_t = grad_t / color[i]
-    sigma = surface_tension(st, ti)
-    slope = surface_tension_slope(st, ti)
-    tangential_grad = grad_t - ni * wp.dot(ni, grad_t)
-    delta = gl * fp.delta_scale
-    if fp.delta == 1:
-        delta = gl / delta_density[i]
-    force = (sigma * kappa * ni + slope * tangential_grad) * delta
-    acceleration[i] = acceleration[i] + force / density[i]
-    curvature[i] = kappa
+        if wp.length(d) < kp.support:
+            tangential = wp.length(d - ni * wp.dot(ni, d))
+            return mass[j] / density[j] * wp.length(color_gradient[j]) * cubic_w(tangential, kp.inv_h,
+                                                                                  fp.surface_norm)
+    return wp.float32(0.0)
+
+
+def _make_surface_delta_density(query: bool):
+    @wp.kernel
+    def surface_delta_density(
+        kp: KernelParams,
+        fp: FlowParams,
+        flags: wp.array(dtype=wp.int32),
+        phase: wp.array(dtype=wp.int8),
+        surface: wp.array(dtype=wp.int8),
+        x: wp.array(dtype=wp.vec3),
+        density: wp.array(dtype=wp.float32),
+        mass: wp.array(dtype=wp.float32),
+        color_gradient: wp.array(dtype=wp.vec3),
+        nb: Neighbors,
+        delta_density: wp.array(dtype=wp.float32),
+    ):
+        """Write s_i = Σ_j V_j |∇C_j| w(r_ij,t) (dimensionless; self term included) of every moving
+        surface particle, 0 elsewhere."""
+        i = wp.tid()
+        delta_density[i] = 0.0
+        if not moves(flags[i], phase[i]) or surface[i] == wp.int8(0):
+            return
+        gi = color_gradient[i]
+        gl = wp.length(gi)
+        if gl <= 0.0:
+            return
+        ni = gi / gl
+        xi = x[i]
+        acc = mass[i] / density[i] * gl * cubic_w(0.0, kp.inv_h, fp.surface_norm)
+        if wp.static(query):
+            for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
+                if j != i:
+                    acc += _delta_density_pair(kp, fp, flags, phase, surface, x, density, mass, color_gradient,
+                                               xi, ni, j)
+        else:
+            for k in range(nb.count[i]):
+                acc += _delta_density_pair(kp, fp, flags, phase, surface, x, density, mass, color_gradient, xi,
+                                           ni, nb.index[k, i])
+        delta_density[i] = acc
+
+    return surface_delta_density
+
+
+surface_delta_density = PairKernel(_make_surface_delta_density)
+
+
+@wp.struct
+class _SurfaceSum:
+    normaliser: float
+    div: float
+    grad_t: wp.vec3
+    m_surf: wp.mat33
+    m_all: wp.mat33
+
+
+@wp.func
+def _surface_pair(kp: KernelParams, flags: wp.array(dtype=wp.int32), phase: wp.array(dtype=wp.int8),
+                  surface: wp.array(dtype=wp.int8), x: wp.array(dtype=wp.vec3), density: wp.array(dtype=wp.float32),
+                  mass: wp.array(dtype=wp.float32), temperature: wp.array(dtype=wp.float32),
+                  color_gradient: wp.array(dtype=wp.vec3), xi: wp.vec3, ni: wp.vec3, ti: float,
+                  acc: _SurfaceSum, j: int):
+    """acc plus particle j's terms of the curvature, ∇T and the two tangential moments."""
+    out = acc
+    d = minimum_image(xi - x[j], kp.period)
+    r = wp.length(d)
+    if r < kp.support:
+        vj = mass[j] / density[j]
+        grad = cubic_grad(d, r, kp.inv_h, kp.norm)
+        moment = -vj * wp.outer(d, grad)
+        out.grad_t = acc.grad_t + vj * (temperature[j] - ti) * grad
+        out.m_all = acc.m_all + moment
+        if surface[j] != wp.int8(0) and moves(flags[j], phase[j]):
+            gj = color_gradient[j]
+            lj = wp.length(gj)
+            if lj > 0.0:
+                out.div = acc.div + vj * wp.dot(gj / lj - ni, grad)
+            out.normaliser = acc.normaliser + vj * cubic_w(r, kp.inv_h, kp.norm)
+            out.m_surf = acc.m_surf + moment
+    return out
+
+
+def _make_surface_force(query: bool):
+    @wp.kernel
+    def surface_force(
+        kp: KernelParams,
+        fp: FlowParams,
+        st: SurfaceTensionParams,
+        flags: wp.array(dtype=wp.int32),
+        phase: wp.array(dtype=wp.int8),
+        surface: wp.array(dtype=wp.int8),
+        x: wp.array(dtype=wp.vec3),
+        density: wp.array(dtype=wp.float32),
+        mass: wp.array(dtype=wp.float32),
+        temperature: wp.array(dtype=wp.float32),
+        color: wp.array(dtype=wp.float32),
+        color_gradient: wp.array(dtype=wp.vec3),
+        delta_density: wp.array(dtype=wp.float32),
+        nb: Neighbors,
+        acceleration: wp.array(dtype=wp.vec3),
+        curvature: wp.array(dtype=wp.float32),
+    ):
+        """Add F_i/ρ_i [m/s²] to ``acceleration`` of moving surface particles; write κ_i [1/m] (0 off
+        the surface) to ``curvature``."""
+        i = wp.tid()
+        curvature[i] = 0.0
+        if not moves(flags[i], phase[i]) or surface[i] == wp.int8(0):
+            return
+        gi = color_gradient[i]
+        gl = wp.length(gi)
+        if gl <= 0.0:
+            return
+        ni = gi / gl
+        xi = x[i]
+        ti = temperature[i]
+        acc = _SurfaceSum()
+        acc.normaliser = mass[i] / density[i] * cubic_w(0.0, kp.inv_h, kp.norm)
+        acc.div = wp.float32(0.0)
+        acc.grad_t = wp.vec3(0.0, 0.0, 0.0)
+        acc.m_surf = wp.mat33(0.0)
+        acc.m_all = wp.mat33(0.0)
+        if wp.static(query):
+            for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
+                if j != i:
+                    acc = _surface_pair(kp, flags, phase, surface, x, density, mass, temperature, color_gradient,
+                                        xi, ni, ti, acc, j)
+        else:
+            for k in range(nb.count[i]):
+                acc = _surface_pair(kp, flags, phase, surface, x, density, mass, temperature, color_gradient, xi,
+                                    ni, ti, acc, nb.index[k, i])
+        grad_t = acc.grad_t
+        if fp.curvature == 1:
+            tangential_surf = (wp.trace(acc.m_surf) - wp.dot(ni, acc.m_surf * ni)) / (fp.dim - 1.0)
+            tangential_all = (wp.trace(acc.m_all) - wp.dot(ni, acc.m_all * ni)) / (fp.dim - 1.0)
+            kappa = -acc.div / wp.max(tangential_surf, 1.0e-6)
+            grad_t = grad_t / wp.max(tangential_all, 1.0e-6)
+        else:
+            kappa = -acc.div / acc.normaliser
+            grad_t = grad_t / color[i]
+        sigma = surface_tension(st, ti)
+        slope = surface_tension_slope(st, ti)
+        tangential_grad = grad_t - ni * wp.dot(ni, grad_t)
+        delta = gl * fp.delta_scale
+        if fp.delta == 1:
+            delta = gl / delta_density[i]
+        force = (sigma * kappa * ni + slope * tangential_grad) * delta
+        acceleration[i] = acceleration[i] + force / density[i]
+        curvature[i] = kappa
+
+    return surface_force
+
+
+surface_force = PairKernel(_make_surface_force)

@@ -21,52 +21,80 @@ import warp as wp
 
 from ..flow import FlowParams
 from ..model import KernelParams
-from ..neighbors import minimum_image
+from ..neighbors import Neighbors, PairKernel, minimum_image
 from ..smoothing import cubic_w
 from .phase import moves
 
 __all__ = ["wall_pressure_velocity"]
 
 
-@wp.kernel
-def wall_pressure_velocity(
-    kp: KernelParams,
-    fp: FlowParams,
-    flags: wp.array(dtype=wp.int32),
-    phase: wp.array(dtype=wp.int8),
-    x: wp.array(dtype=wp.vec3),
-    velocity: wp.array(dtype=wp.vec3),
-    density: wp.array(dtype=wp.float32),
-    nbr_count: wp.array(dtype=wp.int32),
-    nbr_index: wp.array2d(dtype=wp.int32),
-    pressure: wp.array(dtype=wp.float32),
-    viscous_velocity: wp.array(dtype=wp.vec3),
-):
-    """Wall pressure [Pa] into ``pressure`` and the velocity [m/s] the viscous term sees into
-    ``viscous_velocity`` (ghost velocity for walls, own velocity for moving particles)."""
-    i = wp.tid()
-    if moves(flags[i], phase[i]):
-        viscous_velocity[i] = velocity[i]
-        return
-    xi = x[i]
-    weight = wp.float32(0.0)
-    p_sum = wp.float32(0.0)
-    head = wp.vec3(0.0, 0.0, 0.0)
-    u_sum = wp.vec3(0.0, 0.0, 0.0)
-    for k in range(nbr_count[i]):
-        j = nbr_index[k, i]
-        if moves(flags[j], phase[j]):
-            d = minimum_image(xi - x[j], kp.period)
-            r = wp.length(d)
-            if r < kp.support:
-                w = cubic_w(r, kp.inv_h, kp.norm)
-                weight += w
-                p_sum += pressure[j] * w
-                head += density[j] * w * d
-                u_sum += velocity[j] * w
-    if weight > 0.0:
-        pressure[i] = wp.max((p_sum + wp.dot(fp.gravity, head)) / weight, 0.0)
-        viscous_velocity[i] = -u_sum / weight
-    else:
-        pressure[i] = 0.0
-        viscous_velocity[i] = wp.vec3(0.0, 0.0, 0.0)
+@wp.struct
+class _WallSum:
+    weight: float
+    pressure: float
+    head: wp.vec3
+    velocity: wp.vec3
+
+
+@wp.func
+def _wall_pair(kp: KernelParams, flags: wp.array(dtype=wp.int32), phase: wp.array(dtype=wp.int8),
+               x: wp.array(dtype=wp.vec3), velocity: wp.array(dtype=wp.vec3), density: wp.array(dtype=wp.float32),
+               pressure: wp.array(dtype=wp.float32), xi: wp.vec3, acc: _WallSum, j: int):
+    """acc plus the W-weighted pressure, ρ r and velocity of particle j, if it moves."""
+    out = acc
+    if moves(flags[j], phase[j]):
+        d = minimum_image(xi - x[j], kp.period)
+        r = wp.length(d)
+        if r < kp.support:
+            w = cubic_w(r, kp.inv_h, kp.norm)
+            out.weight = acc.weight + w
+            out.pressure = acc.pressure + pressure[j] * w
+            out.head = acc.head + density[j] * w * d
+            out.velocity = acc.velocity + velocity[j] * w
+    return out
+
+
+def _make_wall_pressure_velocity(query: bool):
+    @wp.kernel
+    def wall_pressure_velocity(
+        kp: KernelParams,
+        fp: FlowParams,
+        flags: wp.array(dtype=wp.int32),
+        phase: wp.array(dtype=wp.int8),
+        x: wp.array(dtype=wp.vec3),
+        velocity: wp.array(dtype=wp.vec3),
+        density: wp.array(dtype=wp.float32),
+        nb: Neighbors,
+        pressure: wp.array(dtype=wp.float32),
+        viscous_velocity: wp.array(dtype=wp.vec3),
+    ):
+        """Wall pressure [Pa] into ``pressure`` and the velocity [m/s] the viscous term sees into
+        ``viscous_velocity`` (ghost velocity for walls, own velocity for moving particles)."""
+        i = wp.tid()
+        if moves(flags[i], phase[i]):
+            viscous_velocity[i] = velocity[i]
+            return
+        xi = x[i]
+        acc = _WallSum()
+        acc.weight = wp.float32(0.0)
+        acc.pressure = wp.float32(0.0)
+        acc.head = wp.vec3(0.0, 0.0, 0.0)
+        acc.velocity = wp.vec3(0.0, 0.0, 0.0)
+        if wp.static(query):
+            for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
+                if j != i:
+                    acc = _wall_pair(kp, flags, phase, x, velocity, density, pressure, xi, acc, j)
+        else:
+            for k in range(nb.count[i]):
+                acc = _wall_pair(kp, flags, phase, x, velocity, density, pressure, xi, acc, nb.index[k, i])
+        if acc.weight > 0.0:
+            pressure[i] = wp.max((acc.pressure + wp.dot(fp.gravity, acc.head)) / acc.weight, 0.0)
+            viscous_velocity[i] = -acc.velocity / acc.weight
+        else:
+            pressure[i] = 0.0
+            viscous_velocity[i] = wp.vec3(0.0, 0.0, 0.0)
+
+    return wall_pressure_velocity
+
+
+wall_pressure_velocity = PairKernel(_make_wall_pressure_velocity)

@@ -1,0 +1,53 @@
+"""The optimised step (Verlet list walked by every pass) against the plain reference path (the hash
+grid queried in every pass), on the bench's track-scan case with a melt pool (every pass works).
+
+Both paths visit the neighbours in the grid's order and add the same terms; the list holds a few
+more pairs (between 2h and 2h plus the skin, where every term is zero) and is reused over several
+steps. The fields then differ by float32 round-off at most (a term rounded differently where the
+compiler fuses a multiply-add in one loop and not in the other, about 1e-7 of the largest terms,
+which cancel in the pressure gradient): measured 0 with the default skin and <= 9e-7 of each field's
+largest magnitude without it, after 12 steps; the test allows 1e-5. One missed pair would change
+the sums by percents.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scenarios.bench import seeded_case
+
+STEPS = 12
+FIELDS = ("position", "velocity", "density", "pressure", "temperature", "color")
+
+
+def run(device, path, sets=()):
+    sim = seeded_case(5000, device, path, sets=[("guard.every_steps", 0), *sets])
+    sim.solver.run_steps(sim.state, STEPS)
+    fields = {name: getattr(sim.state, name).numpy().astype(np.float64) for name in FIELDS}
+    return sim, fields
+
+
+@pytest.mark.parametrize("skin", [0.0, 0.1])
+def test_optimised_step_matches_the_plain_grid_query_path(device, skin):
+    sets = [("flow.neighbor_skin", skin)]
+    sim, listed = run(device, "list", sets)
+    _, queried = run(device, "query", sets)
+    assert np.count_nonzero(sim.state.phase.numpy() == 2) > 100, "the case must have melt"
+    assert np.abs(queried["velocity"]).max() > 0.1, "the melt must move"
+    builds = sim.solver.neighbors.builds
+    if skin == 0.0:
+        assert builds == STEPS, "without a skin the list must be rebuilt every step"
+    else:
+        assert 1 <= builds < STEPS, f"the Verlet list should be reused, built {builds} times"
+        assert sim.solver.health()["moved_beyond_skin"] == 0
+    for name in FIELDS:
+        relative = np.abs(listed[name] - queried[name]).max() / np.abs(queried[name]).max()
+        assert relative < 1e-5, f"{name}: differs by {relative:.2e} of its largest magnitude"
+
+
+def test_unknown_neighbour_path_is_rejected():
+    from warp_sph import SolverOptions
+
+    with pytest.raises(ValueError, match="neighbors"):
+        SolverOptions(neighbors="brute")
