@@ -175,7 +175,7 @@ def test_wall_pressure_extrapolates_hydrostatics(device):
     st.pressure.assign(wp.array(pressure.astype(np.float32), device=device))
     wp.launch(wall_pressure_velocity.listed, dim=model.particle_count, device=device,
               inputs=[solver.kernel, solver.flow_params, model.flags, st.phase, st.position, st.velocity,
-                      st.density, solver.neighbors.params, st.pressure, solver.viscous_velocity])
+                      st.density, solver.neighbors.params, solver.active, st.pressure, solver.viscous_velocity])
     near = wall & (positions[:, 1] > -2.0 * DX)
     np.testing.assert_allclose(st.pressure.numpy()[near], pressure[near], rtol=1e-5)
     np.testing.assert_allclose(solver.viscous_velocity.numpy()[near, 0], -0.01, rtol=1e-5)

@@ -56,12 +56,15 @@ def drift(
     density_carry: wp.array(dtype=wp.float32),
     stale: wp.array(dtype=wp.int32),
     moved: wp.array(dtype=wp.int32),
+    stepped: wp.array(dtype=wp.int8),
 ):
     """r += dt u [m], ρ += dt dρ/dt [kg/m³] (compensated) for every moving particle; flags
-    displacements from ``reference`` [m] beyond skin/4 (``stale``) and skin/2 (``moved``)."""
+    displacements from ``reference`` [m] beyond skin/4 (``stale``) and skin/2 (``moved``), and
+    every particle it moves in ``stepped``."""
     i = wp.tid()
     if not moves(flags[i], phase[i]):
         return
+    stepped[i] = wp.int8(1)
     h = float(dt[0])
     x = position[i]
     y = h * velocity[i] - position_carry[i]

@@ -25,7 +25,9 @@ import math
 import numpy as np
 import warp as wp
 
-__all__ = ["NeighborList", "Neighbors", "PairKernel", "default_max_neighbors", "minimum_image"]
+from .equations.phase import moves
+
+__all__ = ["NeighborList", "Neighbors", "PairKernel", "default_max_neighbors", "mark_active", "minimum_image"]
 
 
 @wp.struct
@@ -74,11 +76,14 @@ def _build_list(
     index: wp.array2d(dtype=wp.int32),
     overflow: wp.array(dtype=wp.int32),
     builds: wp.array(dtype=wp.int32),
+    dirty: wp.array(dtype=wp.int8),
 ):
     tid = wp.tid()
     if tid == 0:
         builds[0] = builds[0] + 1
     i = wp.hash_grid_point_id(grid, tid)
+    if dirty[i] == wp.int8(0):
+        return
     xi = x[i]
     n = int(0)
     for j in wp.hash_grid_query(grid, xi, radius):
@@ -91,6 +96,50 @@ def _build_list(
     count[i] = wp.min(n, max_neighbors)
     if n > max_neighbors:
         wp.atomic_max(overflow, 0, n)
+
+
+@wp.kernel
+def _mark_dirty(
+    grid: wp.uint64,
+    x: wp.array(dtype=wp.vec3),
+    reference: wp.array(dtype=wp.vec3),
+    flags: wp.array(dtype=wp.int32),
+    phase: wp.array(dtype=wp.int8),
+    radius: float,
+    period: wp.vec3,
+    dirty: wp.array(dtype=wp.int8),
+):
+    """dirty = 1 within ``radius`` of every particle that moves or has moved since the last build."""
+    i = wp.tid()
+    xi = x[i]
+    if moves(flags[i], phase[i]) or wp.length(xi - reference[i]) > 0.0:
+        for j in wp.hash_grid_query(grid, xi, radius):
+            if wp.length(minimum_image(xi - x[j], period)) < radius:
+                dirty[j] = wp.int8(1)
+
+
+@wp.kernel
+def mark_active(
+    flags: wp.array(dtype=wp.int32),
+    phase: wp.array(dtype=wp.int8),
+    stepped: wp.array(dtype=wp.int8),
+    nb: Neighbors,
+    everything: wp.array(dtype=wp.int32),
+    active: wp.array(dtype=wp.int8),
+):
+    """active = 1 (on a zeroed array) for every particle within 2h of one that moves, or that moved
+    in the last drift (``stepped``, cleared here); all of them while ``everything[0]`` is set.
+
+    A particle left inactive has the same neighbours at the same positions with the same densities
+    as when its marker and wall terms were last computed, so those need not be computed again."""
+    i = wp.tid()
+    if everything[0] != 0:
+        active[i] = wp.int8(1)
+    elif moves(flags[i], phase[i]) or stepped[i] != wp.int8(0):
+        active[i] = wp.int8(1)
+        for k in range(nb.count[i]):
+            active[nb.index[k, i]] = wp.int8(1)
+    stepped[i] = wp.int8(0)
 
 
 def default_max_neighbors(dim: int, h_over_dx: float, radius_over_h: float = 2.0) -> int:
@@ -148,6 +197,9 @@ class NeighborList:
         self.index = wp.zeros((self.max_neighbors, self.particle_count), dtype=wp.int32, device=device)
         self.overflow = wp.zeros(1, dtype=wp.int32, device=device)
         self.build_count = wp.zeros(1, dtype=wp.int32, device=device)
+        self.dirty = wp.ones(self.particle_count, dtype=wp.int8, device=device)
+        """1 for the particles whose list the last build rewrote (all of them on a complete build)."""
+        self._complete = False
         self.reference = wp.zeros(self.particle_count, dtype=wp.vec3, device=device)
         """Positions [m] at the last build, shape [N] (the drift measures displacements from them)."""
         self.stale = wp.ones(1, dtype=wp.int32, device=device)
@@ -163,18 +215,38 @@ class NeighborList:
         wp.copy(self.reference, x)
         self.stale.zero_()
 
-    def build(self, x: wp.array) -> None:
-        """Rebuild the grid and the list for positions ``x`` [m], shape [N] of vec3; remember them."""
+    def invalidate(self) -> None:
+        """Make the next :meth:`build` a complete one (after positions were set from outside)."""
+        self._complete = False
+        self.stale.fill_(1)
+
+    def build(self, x: wp.array, flags: wp.array | None = None, phase: wp.array | None = None) -> None:
+        """Rebuild the grid and the list for positions ``x`` [m], shape [N] of vec3; remember them.
+
+        Given the particles' ``flags`` and ``phase`` (after a first, complete build), only the lists
+        within ``radius`` of a particle that moves or has moved since the last build are rewritten:
+        every other list sees particles that have not moved since it was written, and no moving
+        particle can reach it before the next rebuild (it is farther than 2h + skin and moves less
+        than half the skin), so it still holds every pair within 2h. In a laser melting run, where
+        only the melt moves, this skips most of the particles."""
         self.grid.build(x, self.cell)
+        if flags is None or phase is None or not self._complete:
+            self.dirty.fill_(1)
+        else:
+            self.dirty.zero_()
+            wp.launch(_mark_dirty, dim=self.particle_count,
+                      inputs=[self.grid.id, x, self.reference, flags, phase, self.radius, self.period],
+                      outputs=[self.dirty], device=self.device)
         wp.launch(
             _build_list,
             dim=self.particle_count,
             inputs=[self.grid.id, x, self.radius, self.period, self.max_neighbors],
-            outputs=[self.count, self.index, self.overflow, self.build_count],
+            outputs=[self.count, self.index, self.overflow, self.build_count, self.dirty],
             device=self.device,
         )
         wp.copy(self.reference, x)
         self.stale.zero_()
+        self._complete = flags is not None and phase is not None
 
     @property
     def builds(self) -> int:

@@ -31,7 +31,7 @@ from .equations.wall import wall_pressure_velocity
 from .flow import FlowOptions, FlowParams, SurfaceDelta
 from .integrator import drift, kick
 from .model import Model
-from .neighbors import NeighborList, default_max_neighbors
+from .neighbors import NeighborList, default_max_neighbors, mark_active
 from .smoothing import laplacian_lattice_moment
 from .state import State
 from .surface_tension import no_surface_tension
@@ -116,6 +116,11 @@ class Solver:
         self.source_rate = wp.zeros(n, dtype=wp.float32, device=device)
         self.loss_rate = wp.zeros(n, dtype=wp.float32, device=device)
         self.dt_candidate = wp.full(1, 1.0e30, dtype=wp.float32, device=device)
+        self.active = wp.ones(n, dtype=wp.int8, device=device)
+        """1 where the marker and wall terms must be computed this step (``neighbors.mark_active``;
+        always 1 without the flow and on the reference path)."""
+        self.stepped = wp.zeros(n, dtype=wp.int8, device=device)
+        self.everything_active = wp.ones(1, dtype=wp.int32, device=device)
         self.stop_time = wp.zeros(1, dtype=wp.float64, device=device)
         self.surface_tension = no_surface_tension()
         if flow is not None:
@@ -197,19 +202,24 @@ class Solver:
             self._build_neighbors(state)
         else:
             wp.capture_if(self.neighbors.stale, on_true=lambda: self._build_neighbors(state))
+            self.active.zero_()
+            self._launch(mark_active, [self.model.flags, state.phase, self.stepped, *self._pairs(),
+                                       self.everything_active, self.active])
 
     def _build_neighbors(self, state: State) -> None:
         if self._query:
             self.neighbors.build_grid(state.position)
-        else:
+        elif self.flow is None:
             self.neighbors.build(state.position)
+        else:
+            self.neighbors.build(state.position, self.model.flags, state.phase)
 
     def surface_marker(self, state: State) -> None:
         """C, ∇C and the surface flag R (``equations.marker``)."""
         self._launch_pairs(
             surface_marker,
             [self.kernel, SURFACE_THRESHOLD, state.position, state.density, self.model.mass, *self._pairs(),
-             state.color, state.color_gradient, state.surface],
+             self.active, state.color, state.color_gradient, state.surface],
         )
 
     def pressure(self, state: State) -> None:
@@ -222,8 +232,9 @@ class Solver:
         self._launch_pairs(
             wall_pressure_velocity,
             [self.kernel, fp, m.flags, state.phase, state.position, state.velocity, state.density,
-             *self._pairs(), state.pressure, self.viscous_velocity],
+             *self._pairs(), self.active, state.pressure, self.viscous_velocity],
         )
+        self.everything_active.zero_()
 
     def forces(self, state: State) -> None:
         """Accelerations: pressure gradient, Morris viscosity, gravity, then the surface force."""
@@ -265,7 +276,7 @@ class Solver:
             drift,
             [m.flags, state.phase, state.velocity, self.density_rate, state.dt, self.neighbors.reference,
              self.flow_params.skin, state.position, self.position_carry, state.density, self.density_carry,
-             self.neighbors.stale, self.moved_too_far],
+             self.neighbors.stale, self.moved_too_far, self.stepped],
         )
 
     def heat_rates(self, state: State) -> None:
@@ -354,7 +365,12 @@ class Solver:
         if self.flow is not None:
             self._launch(phase_from_temperature, [self.material, state.temperature, state.phase])
             self.update_phase(state)
-            self.neighbors.stale.fill_(1)  # the positions may have been set from outside
+            # positions, densities or phases may have been set from outside: a complete list and
+            # every marker next step (a captured step would rebuild only part of the list)
+            self.neighbors.invalidate()
+            self.everything_active.fill_(1)
+            if self._graph_key != "failed":
+                self._graph, self._graph_key = None, None
 
     @property
     def uses_graph(self) -> bool:

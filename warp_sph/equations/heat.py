@@ -31,11 +31,14 @@ def _conduction_pair(
     density: wp.array(dtype=wp.float32), mass: wp.array(dtype=wp.float32), xi: wp.vec3, ti: float, chi_i: float,
     rho_i: float, j: int,
 ):
-    """Particle j's term of the conduction sum of particle i (0 beyond the support)."""
+    """Particle j's term of the conduction sum of particle i (0 beyond the support, and without
+    any work at equal temperatures: most of a laser-melting domain is at T0 for most of a run)."""
+    tj = temperature[j]
+    if tj == ti:
+        return 0.0
     d = minimum_image(xi - x[j], kp.period)
     r = wp.length(d)
     if r < kp.support:
-        tj = temperature[j]
         chi_j = conductivity(mat, tj)
         chi_ij = 4.0 * chi_i * chi_j / (chi_i + chi_j)
         grad = cubic_grad(d, r, kp.inv_h, kp.norm)

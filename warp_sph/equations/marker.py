@@ -49,12 +49,15 @@ def _make_surface_marker(query: bool):
         density: wp.array(dtype=wp.float32),
         mass: wp.array(dtype=wp.float32),
         nb: Neighbors,
+        active: wp.array(dtype=wp.int8),
         color: wp.array(dtype=wp.float32),
         color_gradient: wp.array(dtype=wp.vec3),
         surface: wp.array(dtype=wp.int8),
     ):
-        """Write C, ∇C and the surface flag of every particle."""
+        """Write C, ∇C and the surface flag of every ``active`` particle (the others keep theirs)."""
         i = wp.tid()
+        if active[i] == wp.int8(0):
+            return
         xi = x[i]
         acc = _ColourSum()
         acc.c = mass[i] / density[i] * cubic_w(0.0, kp.inv_h, kp.norm)

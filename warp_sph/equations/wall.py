@@ -65,12 +65,16 @@ def _make_wall_pressure_velocity(query: bool):
         velocity: wp.array(dtype=wp.vec3),
         density: wp.array(dtype=wp.float32),
         nb: Neighbors,
+        active: wp.array(dtype=wp.int8),
         pressure: wp.array(dtype=wp.float32),
         viscous_velocity: wp.array(dtype=wp.vec3),
     ):
         """Wall pressure [Pa] into ``pressure`` and the velocity [m/s] the viscous term sees into
-        ``viscous_velocity`` (ghost velocity for walls, own velocity for moving particles)."""
+        ``viscous_velocity`` (ghost velocity for walls, own velocity for moving particles), for every
+        ``active`` particle (the others keep theirs: p = 0 and ũ = 0, no moving neighbour)."""
         i = wp.tid()
+        if active[i] == wp.int8(0):
+            return
         if moves(flags[i], phase[i]):
             viscous_velocity[i] = velocity[i]
             return
