@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import warp as wp
 
 from scenarios.bench import seeded_case
 
@@ -51,3 +52,14 @@ def test_unknown_neighbour_path_is_rejected():
 
     with pytest.raises(ValueError, match="neighbors"):
         SolverOptions(neighbors="brute")
+
+
+@pytest.mark.skipif(wp.get_cuda_device_count() == 0, reason="needs a CUDA device")
+def test_cuda_graph_replay_matches_kernel_by_kernel_launches():
+    """The captured step (with its conditional list rebuild) does what the launches do."""
+    sim, graphed = run("cuda:0", "list")
+    assert sim.solver.uses_graph, "the step should have been captured"
+    _, eager = run("cuda:0", "list", [("numerics.cuda_graphs", False)])
+    for name in FIELDS:
+        relative = np.abs(graphed[name] - eager[name]).max() / np.abs(eager[name]).max()
+        assert relative < 1e-5, f"{name}: differs by {relative:.2e} of its largest magnitude"
