@@ -130,7 +130,10 @@ def sample_command(args) -> int:
     mesh = None
     if args.substrate_mesh:
         mesh = _load_mesh(args.substrate_mesh)
-    particles = sample_bed(bed, args.dx, args.substrate, args.density, args.lattice, substrate_mesh=mesh)
+    try:
+        particles = sample_bed(bed, args.dx, args.substrate, args.density, args.lattice, substrate_mesh=mesh)
+    except ValueError as e:
+        raise ValueError(f"{args.bed_file}: {e}") from None
     write_particles(particles, out)
     grains = int((particles.grain >= 0).sum())
     print(f"particles: {len(particles)} ({grains} in {len(bed)} grains, {len(particles) - grains} substrate), "

@@ -151,6 +151,9 @@ def main(argv=None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
+        from warp_sph.runtime import init_warp
+
+        init_warp()  # before any subcommand: without its harmless CUDA-driver line on stderr
         return args.func(args)
     except _InputError as e:
         print(str(e), file=sys.stderr)
