@@ -222,8 +222,57 @@ def _truncated(spec: str, centre_lo: float, centre_hi: float, dmin, dmax):
     return lo, hi
 
 
+class _TruncatedGaussian(SizeDistribution):
+    """A distribution by number whose standardised variable z(d) is a standard normal, truncated to
+    [lo, hi]: Normal (z linear in d) and LogNormal (z linear in ln d) differ only in z and its inverse."""
+
+    _prefix = ""
+
+    def _z(self, d):
+        raise NotImplementedError
+
+    def _diameter(self, z):
+        raise NotImplementedError
+
+    def _parameters(self) -> tuple[float, float]:
+        raise NotImplementedError
+
+    def _truncate(self, lo: float, hi: float) -> None:
+        """Set the truncation [lo, hi] [m] (defaults already applied) after checking it holds mass."""
+        lo, hi = _truncated(self.spec, lo, hi, self.dmin, self.dmax)
+        if ndtr(self._z(hi)) - ndtr(self._z(lo)) < 1e-12:
+            raise ValueError(f"psd '{self.spec}': [DMIN, DMAX] holds no probability")
+        object.__setattr__(self, "_lo", lo)
+        object.__setattr__(self, "_hi", hi)
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        return (self._lo, self._hi)
+
+    @property
+    def spec(self) -> str:
+        a, b = self._parameters()
+        s = f"{self._prefix}:{a!r}:{b!r}"
+        if self.dmin is not None or self.dmax is not None:
+            lo, hi = getattr(self, "_lo", self.dmin), getattr(self, "_hi", self.dmax)
+            s += f":{lo!r}:{hi!r}"
+        return s
+
+    def _limits(self):
+        return (ndtr(self._z(self._lo)), ndtr(self._z(self._hi)))
+
+    def cdf(self, d):
+        a, b = self._limits()
+        return np.clip((ndtr(self._z(np.asarray(d, dtype=np.float64))) - a) / (b - a), 0.0, 1.0)
+
+    def quantile(self, q):
+        a, b = self._limits()
+        d = self._diameter(ndtri(a + np.asarray(q, dtype=np.float64) * (b - a)))
+        return np.clip(d, self._lo, self._hi)
+
+
 @dataclass(frozen=True)
-class Normal(SizeDistribution):
+class Normal(_TruncatedGaussian):
     """Normal distribution by number of mean and standard deviation std [m], truncated to
     [dmin, dmax] [m] (default: mean -+ 4 std, and above 1e-3 mean)."""
 
@@ -233,47 +282,27 @@ class Normal(SizeDistribution):
     dmax: float | None = None
     _lo: float = field(init=False, repr=False, compare=False)
     _hi: float = field(init=False, repr=False, compare=False)
+    _prefix = "normal"
 
     def __post_init__(self):
-        spec = self.spec
-        _check_diameter(spec, "MEAN", self.mean_diameter)
+        _check_diameter(self.spec, "MEAN", self.mean_diameter)
         if not math.isfinite(self.std) or self.std <= 0.0:
-            raise ValueError(f"psd '{spec}': STD = {self.std!r} must be positive")
-        lo, hi = _truncated(spec, max(self.mean_diameter - DEFAULT_TAIL_CUT * self.std, 1e-3 * self.mean_diameter),
-                            self.mean_diameter + DEFAULT_TAIL_CUT * self.std, self.dmin, self.dmax)
-        if ndtr((hi - self.mean_diameter) / self.std) - ndtr((lo - self.mean_diameter) / self.std) < 1e-12:
-            raise ValueError(f"psd '{spec}': [DMIN, DMAX] holds no probability")
-        object.__setattr__(self, "_lo", lo)
-        object.__setattr__(self, "_hi", hi)
+            raise ValueError(f"psd '{self.spec}': STD = {self.std!r} must be positive")
+        self._truncate(max(self.mean_diameter - DEFAULT_TAIL_CUT * self.std, 1e-3 * self.mean_diameter),
+                       self.mean_diameter + DEFAULT_TAIL_CUT * self.std)
 
-    @property
-    def bounds(self) -> tuple[float, float]:
-        return (self._lo, self._hi)
+    def _parameters(self):
+        return (self.mean_diameter, self.std)
 
-    @property
-    def spec(self) -> str:
-        s = f"normal:{self.mean_diameter!r}:{self.std!r}"
-        if self.dmin is not None or self.dmax is not None:
-            lo, hi = getattr(self, "_lo", self.dmin), getattr(self, "_hi", self.dmax)
-            s += f":{lo!r}:{hi!r}"
-        return s
+    def _z(self, d):
+        return (d - self.mean_diameter) / self.std
 
-    def _limits(self):
-        return (ndtr((self._lo - self.mean_diameter) / self.std), ndtr((self._hi - self.mean_diameter) / self.std))
-
-    def cdf(self, d):
-        a, b = self._limits()
-        z = (np.asarray(d, dtype=np.float64) - self.mean_diameter) / self.std
-        return np.clip((ndtr(z) - a) / (b - a), 0.0, 1.0)
-
-    def quantile(self, q):
-        a, b = self._limits()
-        d = self.mean_diameter + self.std * ndtri(a + np.asarray(q, dtype=np.float64) * (b - a))
-        return np.clip(d, self._lo, self._hi)
+    def _diameter(self, z):
+        return self.mean_diameter + self.std * z
 
 
 @dataclass(frozen=True)
-class LogNormal(SizeDistribution):
+class LogNormal(_TruncatedGaussian):
     """Lognormal distribution by number: ln d is normal with mean ln(median) and standard deviation
     sigma_ln; truncated to [dmin, dmax] [m] (default: median * exp(-+4 sigma_ln))."""
 
@@ -283,46 +312,24 @@ class LogNormal(SizeDistribution):
     dmax: float | None = None
     _lo: float = field(init=False, repr=False, compare=False)
     _hi: float = field(init=False, repr=False, compare=False)
+    _prefix = "lognormal"
 
     def __post_init__(self):
-        spec = self.spec
-        _check_diameter(spec, "MEDIAN", self.median)
+        _check_diameter(self.spec, "MEDIAN", self.median)
         if not math.isfinite(self.sigma_ln) or self.sigma_ln <= 0.0:
-            raise ValueError(f"psd '{spec}': SIGMA_LN = {self.sigma_ln!r} must be positive")
+            raise ValueError(f"psd '{self.spec}': SIGMA_LN = {self.sigma_ln!r} must be positive")
         cut = math.exp(DEFAULT_TAIL_CUT * self.sigma_ln)
-        lo, hi = _truncated(spec, self.median / cut, self.median * cut, self.dmin, self.dmax)
-        if ndtr(math.log(hi / self.median) / self.sigma_ln) - ndtr(math.log(lo / self.median) / self.sigma_ln) < 1e-12:
-            raise ValueError(f"psd '{spec}': [DMIN, DMAX] holds no probability")
-        object.__setattr__(self, "_lo", lo)
-        object.__setattr__(self, "_hi", hi)
+        self._truncate(self.median / cut, self.median * cut)
 
-    @property
-    def bounds(self) -> tuple[float, float]:
-        return (self._lo, self._hi)
+    def _parameters(self):
+        return (self.median, self.sigma_ln)
 
-    @property
-    def spec(self) -> str:
-        s = f"lognormal:{self.median!r}:{self.sigma_ln!r}"
-        if self.dmin is not None or self.dmax is not None:
-            lo, hi = getattr(self, "_lo", self.dmin), getattr(self, "_hi", self.dmax)
-            s += f":{lo!r}:{hi!r}"
-        return s
-
-    def _limits(self):
-        return (ndtr(math.log(self._lo / self.median) / self.sigma_ln),
-                ndtr(math.log(self._hi / self.median) / self.sigma_ln))
-
-    def cdf(self, d):
-        a, b = self._limits()
-        d = np.asarray(d, dtype=np.float64)
+    def _z(self, d):
         with np.errstate(divide="ignore"):
-            z = np.log(np.maximum(d, 0.0) / self.median) / self.sigma_ln
-        return np.clip((ndtr(z) - a) / (b - a), 0.0, 1.0)
+            return np.log(np.maximum(d, 0.0) / self.median) / self.sigma_ln
 
-    def quantile(self, q):
-        a, b = self._limits()
-        d = self.median * np.exp(self.sigma_ln * ndtri(a + np.asarray(q, dtype=np.float64) * (b - a)))
-        return np.clip(d, self._lo, self._hi)
+    def _diameter(self, z):
+        return self.median * np.exp(self.sigma_ln * z)
 
 
 @dataclass(frozen=True, eq=False)
