@@ -20,7 +20,7 @@ for step in "$@"; do
   echo "=== $step $(date +%T)"
   case $step in
     tests)
-      python3 -m pytest -q -x -p no:cacheprovider -k "cuda" tests/ 2>&1 | tail -15 ;;
+      timeout ${TESTS_LIMIT_S:-420} python3 -m pytest -q -p no:cacheprovider -k "cuda" tests/ 2>&1 | tail -15 ;;
     bench)
       python3 -m scenarios bench --device cuda --sizes ${BENCH_SIZES:-30000,100000,300000,500000,1000000} \
         --steps ${BENCH_STEPS:-50} --paths list,query --out "$OUT/bench_cuda.json" ;;
