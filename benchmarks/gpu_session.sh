@@ -23,7 +23,7 @@ for step in "$@"; do
       timeout ${TESTS_LIMIT_S:-420} python3 -m pytest -q -p no:cacheprovider -k "cuda" tests/ 2>&1 | tail -15 ;;
     bench)
       python3 -m scenarios bench --device cuda --sizes ${BENCH_SIZES:-30000,100000,300000,500000,1000000} \
-        --steps ${BENCH_STEPS:-50} --paths list,query --out "$OUT/bench_cuda.json" ;;
+        --steps ${BENCH_STEPS:-50} --paths list,query --set powder.bed_file=beds/mono.h5 --out "$OUT/bench_cuda.json" ;;
     order)
       python3 benchmarks/particle_order.py --device cuda --size 500000 --steps 50 ;;
     spot)
@@ -39,7 +39,7 @@ for step in "$@"; do
         if [ -f $runs/track_$name/checkpoint.h5 ] && [ ! -f $runs/track_$name/summary.json ]; then
           resume="--resume"; else resume="--force"; fi
         timeout -s TERM ${TRACK_LIMIT_S:-3000} python3 -m scenarios run track-scan --preset seed --device cuda \
-          --out $runs/track_$name $resume --set powder.psd=$psd 2>&1 | tr '\r' '\n' | awk 'NR % 20 == 1 || /Error|error|exit|guard|wrote|width/'
+          --out $runs/track_$name $resume --set powder.psd=$psd --set powder.bed_file=beds/$name.h5 2>&1 | tr '\r' '\n' | awk 'NR % 20 == 1 || /Error|error|exit|guard|wrote|width/'
         cp $runs/track_$name/summary.json "$OUT/track_${name}_summary.json" 2>/dev/null
         cp $runs/track_$name/melt_track.png "$OUT/track_${name}_melt_track.png" 2>/dev/null
       done ;;

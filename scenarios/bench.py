@@ -23,7 +23,7 @@ import warp as wp
 from warp_sph.io import write_text_atomic
 from warp_sph.runtime import resolve_device
 
-from .config import ConfigError
+from .config import ConfigError, parse_assignment
 
 __all__ = ["add_parser", "bench_case", "seeded_case"]
 
@@ -38,6 +38,8 @@ def add_parser(subparsers) -> None:
                    help="comma-separated target particle counts (default 30000,100000,300000,1000000)")
     p.add_argument("--steps", type=int, default=50, help="timed steps per size (default 50)")
     p.add_argument("--warmup", type=int, default=10, help="untimed steps first (default 10)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a key of the track-scan case (repeatable), e.g. powder.bed_file=BED.h5")
     p.add_argument("--paths", default="list",
                    help="comma-separated neighbour paths to time: list (optimised), query (plain reference); "
                         "default list")
@@ -60,10 +62,10 @@ def seeded_case(target: int, device: str, path: str = "list", sets=()):
     return sim
 
 
-def bench_case(target: int, device: str, steps: int, warmup: int, path: str = "list") -> dict:
+def bench_case(target: int, device: str, steps: int, warmup: int, path: str = "list", sets=()) -> dict:
     """Build the track-scan case with about ``target`` particles, time ``steps`` steps of the
     neighbour ``path`` ("list" or "query")."""
-    sim = seeded_case(target, device, path)
+    sim = seeded_case(target, device, path, sets)
     state, solver, model = sim.state, sim.solver, sim.model
     dx = model.dx
     solver.run_steps(state, warmup)
@@ -118,6 +120,7 @@ def _cmd_bench(args) -> int:
         raise ConfigError(f"--sizes {args.sizes}: each count must be between 1000 and 50000000")
     if args.steps < 1 or args.warmup < 0:
         raise ConfigError("--steps must be >= 1 and --warmup >= 0")
+    sets = [parse_assignment(text) for text in args.set]
     paths = [p.strip() for p in args.paths.split(",")]
     if not paths or any(p not in ("list", "query") for p in paths):
         raise ConfigError(f"--paths {args.paths}: expected a comma-separated choice of list, query")
@@ -132,7 +135,7 @@ def _cmd_bench(args) -> int:
     for target in sizes:
         timed = {}
         for path in paths:
-            r = bench_case(target, device, args.steps, args.warmup, path)
+            r = bench_case(target, device, args.steps, args.warmup, path, sets)
             results.append(r)
             timed[path] = r
             mem = r.get("peak_device_memory_bytes")
