@@ -41,7 +41,7 @@ def solver_options(num: dict) -> SolverOptions:
     factors = TimeStepFactors(**{k: num[f"cfl_{k}"] for k in ("acoustic", "viscous", "capillary", "thermal")
                                  if f"cfl_{k}" in num})
     return SolverOptions(fixed_dt=num.get("dt", 0.0), max_dt=num["max_dt"], chunk=num["chunk"], factors=factors,
-                         neighbors=num.get("neighbors", "list"), graphs=num.get("cuda_graphs", True))
+                         neighbors=num.get("neighbors", "list"), graphs=num.get("cuda_graphs", False))
 
 
 def flow_options(config: dict) -> FlowOptions | None:

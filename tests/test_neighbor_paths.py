@@ -57,8 +57,8 @@ def test_unknown_neighbour_path_is_rejected():
 @pytest.mark.skipif(wp.get_cuda_device_count() == 0, reason="needs a CUDA device")
 def test_cuda_graph_replay_matches_kernel_by_kernel_launches():
     """The captured step (with its conditional list rebuild) does what the launches do."""
-    sim, graphed = run("cuda:0", "list")
-    assert sim.solver.uses_graph, "the step should have been captured"
+    sim, graphed = run("cuda:0", "list", [("numerics.cuda_graphs", True)])
+    assert sim.solver.uses_graph, "the step should have been captured and replayed"
     _, eager = run("cuda:0", "list", [("numerics.cuda_graphs", False)])
     for name in FIELDS:
         relative = np.abs(graphed[name] - eager[name]).max() / np.abs(eager[name]).max()
