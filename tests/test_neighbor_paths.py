@@ -22,23 +22,24 @@ STEPS = 12
 FIELDS = ("position", "velocity", "density", "pressure", "temperature", "color")
 
 
-def run(device, path, sets=()):
+def run(device, path, sets=(), rebuild_every_step=False):
     sim = seeded_case(5000, device, path, sets=[("guard.every_steps", 0), *sets])
+    sim.solver._rebuild_every_step = rebuild_every_step  # the CUDA graph's fallback form of the step
     sim.solver.run_steps(sim.state, STEPS)
     fields = {name: getattr(sim.state, name).numpy().astype(np.float64) for name in FIELDS}
     return sim, fields
 
 
-@pytest.mark.parametrize("skin", [0.0, 0.1])
-def test_optimised_step_matches_the_plain_grid_query_path(device, skin):
+@pytest.mark.parametrize(("skin", "every_step"), [(0.0, False), (0.1, False), (0.1, True)])
+def test_optimised_step_matches_the_plain_grid_query_path(device, skin, every_step):
     sets = [("flow.neighbor_skin", skin)]
-    sim, listed = run(device, "list", sets)
+    sim, listed = run(device, "list", sets, every_step)
     _, queried = run(device, "query", sets)
     assert np.count_nonzero(sim.state.phase.numpy() == 2) > 100, "the case must have melt"
     assert np.abs(queried["velocity"]).max() > 0.1, "the melt must move"
     builds = sim.solver.neighbors.builds
-    if skin == 0.0:
-        assert builds == STEPS, "without a skin the list must be rebuilt every step"
+    if skin == 0.0 or every_step:
+        assert builds == STEPS, "the list must be rebuilt every step"
     else:
         assert 1 <= builds < STEPS, f"the Verlet list should be reused, built {builds} times"
         assert sim.solver.health()["moved_beyond_skin"] == 0

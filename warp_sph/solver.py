@@ -131,6 +131,7 @@ class Solver:
         self._neighbors_current = False
         self._graph = None
         self._graph_key = None
+        self._rebuild_every_step = False
 
     def _init_flow(self, flow: FlowOptions) -> None:
         m, n, device = self.model, self.model.particle_count, self.model.device
@@ -202,7 +203,10 @@ class Solver:
         elif self._query:
             self._build_neighbors(state)
         else:
-            wp.capture_if(self.neighbors.stale, on_true=lambda: self._build_neighbors(state))
+            if self._rebuild_every_step:
+                self._build_neighbors(state)
+            else:
+                wp.capture_if(self.neighbors.stale, on_true=lambda: self._build_neighbors(state))
             self.active.zero_()
             self._launch(mark_active, [self.model.flags, state.phase, self.stepped, *self._pairs(),
                                        self.everything_active, self.active])
@@ -421,7 +425,9 @@ class Solver:
 
     def _capture(self, state: State) -> int:
         """Make ``self._graph`` the graph of one step for ``state``, or None where there is none;
-        returns the steps this took."""
+        returns the steps this took. The list rebuild is captured as a conditional node; if that
+        graph cannot be made, as one rebuilt every step (always correct, dearer when the melt is
+        slow); if neither can, there is no graph."""
         device = wp.get_device(self.model.device)
         if not (self.options.graphs and device.is_cuda) or self._graph_key == "failed":
             self._graph = None
@@ -430,20 +436,20 @@ class Solver:
         if key == self._graph_key:
             return 0
         self._graph = None
-        self.step(state)
-        try:
-            with wp.ScopedCapture(device=device, force_module_load=False) as capture:
-                self.step(state)
-        except RuntimeError as error:  # e.g. a driver without conditional graph nodes
-            _log.warning("CUDA graph capture failed (%s); launching kernels one by one", error)
-            self._graph_key = "failed"
-            return 1
-        try:
-            wp.capture_launch(capture.graph)  # the captured step has not run yet
-        except RuntimeError as error:  # instantiation failed (seen on an H100, driver 580.159)
-            _log.warning("CUDA graph could not be instantiated (%s); launching kernels one by one", error)
-            self._graph_key = "failed"
-            self.step(state)
+        self.step(state)  # loads the modules and makes the grid's first allocations
+        for every_step in (False, True):
+            self._rebuild_every_step = every_step
+            try:
+                with wp.ScopedCapture(device=device, force_module_load=False) as capture:
+                    self.step(state)
+                wp.capture_launch(capture.graph)  # the captured step runs only now
+            except RuntimeError as error:  # instantiation failed on an H100 (driver 580.159)
+                _log.warning("CUDA graph of the step (list rebuild %s) could not be made: %s",
+                             "every step" if every_step else "conditional", error)
+                continue
+            self._graph, self._graph_key = capture.graph, key
             return 2
-        self._graph, self._graph_key = capture.graph, key
-        return 2
+        _log.warning("launching the step's kernels one by one")
+        self._rebuild_every_step = False
+        self._graph_key = "failed"
+        return 1
