@@ -5,11 +5,16 @@
 #   bench   sph-slm bench on cuda at 30k .. 1M particles, list and query paths -> $OUT/bench_cuda.json
 #   order   benchmarks/particle_order.py on cuda at 500k particles
 #   spot    the spot-melt seed preset                              -> $OUT/spot_summary.json, PNG
-#   track   the track-scan seed preset, mono and uniform powders    -> $OUT/track_*_summary.json
+#   track   the track-scan seed preset (conduction only), mono and uniform powders -> $OUT/track_*_summary.json
+#           (TRACK_PRESET=seed-flow: with the melt flow)
 #           (track-mono, track-uniform: one of them; a run cut by TRACK_LIMIT_S resumes next time)
 #   compare sph-slm compare of the two track runs                   -> $OUT/track_comparison.json
 #   stefan  the Stefan seed preset and its 2D slab on cuda          -> $OUT/stefan_*.json
 # Results go to $OUT (at most 8 files come back per call); full run folders stay in /tmp/runs.
+# The lent machine's Warp has no CPU compiler, so the powder beds are made beforehand on a CPU
+# machine (the same beds the track-scan scenario generates for powder seed 0) and carried in beds/:
+#   sph-slm powder generate --psd mono:25e-6 --seed 0 --out beds/mono.h5
+#   sph-slm powder generate --psd uniform:17e-6:25e-6 --seed 0 --out beds/uniform.h5
 set -uo pipefail
 export PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}
@@ -38,7 +43,7 @@ for step in "$@"; do
         name=${psd%%:*}
         if [ -f $runs/track_$name/checkpoint.h5 ] && [ ! -f $runs/track_$name/summary.json ]; then
           resume="--resume"; else resume="--force"; fi
-        timeout -s TERM ${TRACK_LIMIT_S:-3000} python3 -m scenarios run track-scan --preset seed --device cuda \
+        timeout -s TERM ${TRACK_LIMIT_S:-3000} python3 -m scenarios run track-scan --preset ${TRACK_PRESET:-seed} --device cuda \
           --out $runs/track_$name $resume --set powder.psd=$psd --set powder.bed_file=beds/$name.h5 2>&1 | tr '\r' '\n' | awk 'NR % 20 == 1 || /Error|error|exit|guard|wrote|width/'
         cp $runs/track_$name/summary.json "$OUT/track_${name}_summary.json" 2>/dev/null
         cp $runs/track_$name/melt_track.png "$OUT/track_${name}_melt_track.png" 2>/dev/null

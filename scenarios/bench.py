@@ -47,13 +47,14 @@ def add_parser(subparsers) -> None:
 
 
 def seeded_case(target: int, device: str, path: str = "list", sets=()):
-    """The track-scan case (seed preset) sampled to about ``target`` particles, with a melt pool
-    seeded under the beam and the solver prepared: a ``runner.Simulation`` ready to step."""
+    """The track-scan case (the seed-flow preset: the full physics) sampled to about ``target``
+    particles, with a melt pool seeded under the beam and the solver prepared: a
+    ``runner.Simulation`` ready to step."""
     from .runner import RunRequest, prepare_run
 
     # the periodic bed needs whole lattice cells across 0.5 x 0.16 mm: dx = 20 um / k
     k = max(round(10.0 * (target / SEED_PARTICLES_AT_2UM) ** (1.0 / 3.0)), 1)
-    request = RunRequest("track-scan", device=device, preset="seed",
+    request = RunRequest("track-scan", device=device, preset="seed-flow",
                          sets=[("numerics.dx", 2.0e-5 / k), ("numerics.neighbors", path), *sets])
     sim = prepare_run(request)
     _seed_melt_pool(sim, request.config)
