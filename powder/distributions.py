@@ -224,18 +224,10 @@ def _truncated(spec: str, centre_lo: float, centre_hi: float, dmin, dmax):
 
 class _TruncatedGaussian(SizeDistribution):
     """A distribution by number whose standardised variable z(d) is a standard normal, truncated to
-    [lo, hi]: Normal (z linear in d) and LogNormal (z linear in ln d) differ only in z and its inverse."""
+    [lo, hi]: Normal (z linear in d) and LogNormal (z linear in ln d) differ only in z and its inverse.
 
-    _prefix = ""
-
-    def _z(self, d):
-        raise NotImplementedError
-
-    def _diameter(self, z):
-        raise NotImplementedError
-
-    def _parameters(self) -> tuple[float, float]:
-        raise NotImplementedError
+    A subclass gives ``_prefix`` (the spec's name), ``_parameters()`` (the spec's two numbers),
+    ``_z(d)`` and its inverse ``_diameter(z)``, and fields ``dmin``, ``dmax``, ``_lo``, ``_hi``."""
 
     def _truncate(self, lo: float, hi: float) -> None:
         """Set the truncation [lo, hi] [m] (defaults already applied) after checking it holds mass."""
