@@ -55,6 +55,15 @@ def surface_kernel_norm(dim: int, h: float, dx: float) -> float:
 
 
 @wp.func
+def _free_surface_gradient(flags: wp.array(dtype=wp.int32), phase: wp.array(dtype=wp.int8),
+                           surface: wp.array(dtype=wp.int8), color_gradient: wp.array(dtype=wp.vec3), i: int):
+    """|∇C_i| [1/m] of a moving surface particle, 0 for any other (the surface terms skip those)."""
+    if not moves(flags[i], phase[i]) or surface[i] == wp.int8(0):
+        return wp.float32(0.0)
+    return wp.length(color_gradient[i])
+
+
+@wp.func
 def _delta_density_pair(kp: KernelParams, fp: FlowParams, flags: wp.array(dtype=wp.int32),
                         phase: wp.array(dtype=wp.int8), surface: wp.array(dtype=wp.int8), x: wp.array(dtype=wp.vec3),
                         density: wp.array(dtype=wp.float32), mass: wp.array(dtype=wp.float32),
@@ -88,13 +97,10 @@ def _make_surface_delta_density(query: bool):
         surface particle, 0 elsewhere."""
         i = wp.tid()
         delta_density[i] = 0.0
-        if not moves(flags[i], phase[i]) or surface[i] == wp.int8(0):
-            return
-        gi = color_gradient[i]
-        gl = wp.length(gi)
+        gl = _free_surface_gradient(flags, phase, surface, color_gradient, i)
         if gl <= 0.0:
             return
-        ni = gi / gl
+        ni = color_gradient[i] / gl
         xi = x[i]
         acc = mass[i] / density[i] * gl * cubic_w(0.0, kp.inv_h, fp.surface_norm)
         if wp.static(query):
@@ -173,13 +179,10 @@ def _make_surface_force(query: bool):
         the surface) to ``curvature``."""
         i = wp.tid()
         curvature[i] = 0.0
-        if not moves(flags[i], phase[i]) or surface[i] == wp.int8(0):
-            return
-        gi = color_gradient[i]
-        gl = wp.length(gi)
+        gl = _free_surface_gradient(flags, phase, surface, color_gradient, i)
         if gl <= 0.0:
             return
-        ni = gi / gl
+        ni = color_gradient[i] / gl
         xi = x[i]
         ti = temperature[i]
         acc = _SurfaceSum()
