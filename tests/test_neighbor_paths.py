@@ -2,8 +2,9 @@
 grid queried in every pass), on the bench's track-scan case with a melt pool (every pass works).
 
 Both paths visit the neighbours in the grid's order and add the same terms; the list holds a few
-more pairs (between 2h and 2h plus the skin, where every term is zero) and is reused over several
-steps. The fields then differ by float32 round-off at most (a term rounded differently where the
+more pairs (between 2h and 2h plus the skin, where every term is zero), is reused over several
+steps and rebuilt only around the melt, and the list path recomputes the conduction only near
+particles whose temperature changed or that moved. The fields then differ by float32 round-off at most (a term rounded differently where the
 compiler fuses a multiply-add in one loop and not in the other, about 1e-7 of the largest terms,
 which cancel in the pressure gradient): measured 0 with the default skin and <= 9e-7 of each field's
 largest magnitude without it, after 12 steps; the test allows 1e-5. One missed pair would change
@@ -22,27 +23,28 @@ STEPS = 12
 FIELDS = ("position", "velocity", "density", "pressure", "temperature", "color")
 
 
-def run(device, path, sets=(), rebuild_every_step=False):
+def run(device, path, sets=()):
     sim = seeded_case(5000, device, path, sets=[("guard.every_steps", 0), *sets])
-    sim.solver._rebuild_every_step = rebuild_every_step  # the CUDA graph's fallback form of the step
     sim.solver.run_steps(sim.state, STEPS)
     fields = {name: getattr(sim.state, name).numpy().astype(np.float64) for name in FIELDS}
     return sim, fields
 
 
-@pytest.mark.parametrize(("skin", "every_step"), [(0.0, False), (0.1, False), (0.1, True)])
-def test_optimised_step_matches_the_plain_grid_query_path(device, skin, every_step):
+@pytest.mark.parametrize("skin", [0.0, 0.1])
+def test_optimised_step_matches_the_plain_grid_query_path(device, skin):
     sets = [("flow.neighbor_skin", skin)]
-    sim, listed = run(device, "list", sets, every_step)
+    sim, listed = run(device, "list", sets)
     _, queried = run(device, "query", sets)
     assert np.count_nonzero(sim.state.phase.numpy() == 2) > 100, "the case must have melt"
     assert np.abs(queried["velocity"]).max() > 0.1, "the melt must move"
     builds = sim.solver.neighbors.builds
-    if skin == 0.0 or every_step:
+    if skin == 0.0:
         assert builds == STEPS, "the list must be rebuilt every step"
     else:
         assert 1 <= builds < STEPS, f"the Verlet list should be reused, built {builds} times"
         assert sim.solver.health()["moved_beyond_skin"] == 0
+    skipped = np.mean(sim.solver.heat_active.numpy() == 0)
+    assert 0.05 < skipped < 0.95, f"the list path should skip the conduction of the quiet particles: {skipped:.2f}"
     for name in FIELDS:
         relative = np.abs(listed[name] - queried[name]).max() / np.abs(queried[name]).max()
         assert relative < 1e-5, f"{name}: differs by {relative:.2e} of its largest magnitude"
@@ -57,7 +59,7 @@ def test_unknown_neighbour_path_is_rejected():
 
 @pytest.mark.skipif(wp.get_cuda_device_count() == 0, reason="needs a CUDA device")
 def test_cuda_graph_replay_matches_kernel_by_kernel_launches():
-    """The captured step (with its conditional list rebuild) does what the launches do."""
+    """The captured step (its list rebuilt where the device finds it stale) does what the launches do."""
     sim, graphed = run("cuda:0", "list", [("numerics.cuda_graphs", True)])
     assert sim.solver.uses_graph, "the step should have been captured and replayed"
     _, eager = run("cuda:0", "list", [("numerics.cuda_graphs", False)])

@@ -27,7 +27,7 @@ import warp as wp
 
 from .equations.phase import moves
 
-__all__ = ["NeighborList", "Neighbors", "PairKernel", "default_max_neighbors", "mark_active", "minimum_image"]
+__all__ = ["NeighborList", "Neighbors", "PairKernel", "default_max_neighbors", "mark_active", "mark_with_neighbors", "minimum_image"]
 
 
 @wp.struct
@@ -77,7 +77,11 @@ def _build_list(
     overflow: wp.array(dtype=wp.int32),
     builds: wp.array(dtype=wp.int32),
     dirty: wp.array(dtype=wp.int8),
+    stale: wp.array(dtype=wp.int32),
 ):
+    """Rewrite the lists of the ``dirty`` particles while the list is ``stale``."""
+    if stale[0] == 0:
+        return
     tid = wp.tid()
     if tid == 0:
         builds[0] = builds[0] + 1
@@ -98,6 +102,14 @@ def _build_list(
         wp.atomic_max(overflow, 0, n)
 
 
+@wp.func
+def mark_with_neighbors(nb: Neighbors, i: int, marks: wp.array(dtype=wp.int8)):
+    """marks = 1 for particle i and every particle on its list."""
+    marks[i] = wp.int8(1)
+    for k in range(nb.count[i]):
+        marks[nb.index[k, i]] = wp.int8(1)
+
+
 @wp.kernel
 def _mark_dirty(
     grid: wp.uint64,
@@ -105,17 +117,52 @@ def _mark_dirty(
     reference: wp.array(dtype=wp.vec3),
     flags: wp.array(dtype=wp.int32),
     phase: wp.array(dtype=wp.int8),
-    radius: float,
+    nb: Neighbors,
     period: wp.vec3,
+    written: wp.array(dtype=wp.int8),
+    stale: wp.array(dtype=wp.int32),
     dirty: wp.array(dtype=wp.int8),
 ):
-    """dirty = 1 within ``radius`` of every particle that moves or has moved since the last build."""
+    """dirty = 1 (on a zeroed array) for every particle that moves or has moved since the last build,
+    and for every particle within 2h + skin/2 of one: those on its list where the last build wrote
+    it (``written``: it was within skin/2 of where it is now, so they were within the list's 2h +
+    skin), else those the grid finds within the list's radius. Nothing while the list is not
+    ``stale``."""
+    if stale[0] == 0:
+        return
     i = wp.tid()
     xi = x[i]
     if moves(flags[i], phase[i]) or wp.length(xi - reference[i]) > 0.0:
-        for j in wp.hash_grid_query(grid, xi, radius):
-            if wp.length(minimum_image(xi - x[j], period)) < radius:
-                dirty[j] = wp.int8(1)
+        if written[i] != wp.int8(0):
+            mark_with_neighbors(nb, i, dirty)
+        else:
+            for j in wp.hash_grid_query(grid, xi, nb.radius):
+                if wp.length(minimum_image(xi - x[j], period)) < nb.radius:
+                    dirty[j] = wp.int8(1)
+
+
+@wp.kernel
+def _begin_rebuild(
+    stale: wp.array(dtype=wp.int32),
+    complete: int,
+    dirty: wp.array(dtype=wp.int8),
+    written: wp.array(dtype=wp.int8),
+):
+    """While the list is ``stale``: written = dirty (what the last build rewrote), then dirty = 1
+    for a ``complete`` build, else 0 (for ``_mark_dirty``)."""
+    if stale[0] == 0:
+        return
+    i = wp.tid()
+    written[i] = dirty[i]
+    dirty[i] = wp.int8(complete)
+
+
+@wp.kernel
+def _end_rebuild(stale: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3), reference: wp.array(dtype=wp.vec3)):
+    """While the list is ``stale``: remember the positions [m] it was built at."""
+    if stale[0] != 0:
+        i = wp.tid()
+        reference[i] = x[i]
 
 
 @wp.kernel
@@ -136,9 +183,7 @@ def mark_active(
     if everything[0] != 0:
         active[i] = wp.int8(1)
     elif moves(flags[i], phase[i]) or stepped[i] != wp.int8(0):
-        active[i] = wp.int8(1)
-        for k in range(nb.count[i]):
-            active[nb.index[k, i]] = wp.int8(1)
+        mark_with_neighbors(nb, i, active)
     stepped[i] = wp.int8(0)
 
 
@@ -199,6 +244,8 @@ class NeighborList:
         self.build_count = wp.zeros(1, dtype=wp.int32, device=device)
         self.dirty = wp.ones(self.particle_count, dtype=wp.int8, device=device)
         """1 for the particles whose list the last build rewrote (all of them on a complete build)."""
+        self.written = wp.ones(self.particle_count, dtype=wp.int8, device=device)
+        """``dirty`` of the build before the last one (scratch of the partial rebuild)."""
         self._complete = False
         self.reference = wp.zeros(self.particle_count, dtype=wp.vec3, device=device)
         """Positions [m] at the last build, shape [N] (the drift measures displacements from them)."""
@@ -221,30 +268,43 @@ class NeighborList:
         self.stale.fill_(1)
 
     def build(self, x: wp.array, flags: wp.array | None = None, phase: wp.array | None = None) -> None:
-        """Rebuild the grid and the list for positions ``x`` [m], shape [N] of vec3; remember them.
+        """Rebuild the grid and the list for positions ``x`` [m], shape [N] of vec3, now (see
+        :meth:`update`)."""
+        self.stale.fill_(1)
+        self.update(x, flags, phase)
+
+    def update(self, x: wp.array, flags: wp.array | None = None, phase: wp.array | None = None) -> None:
+        """Rebuild the list for positions ``x`` [m], shape [N] of vec3, if it is ``stale``, and
+        remember them; decided on the device (no host read: the step can be a CUDA graph). The grid
+        is rebuilt at every call, the list's kernels return at once while it is not stale.
 
         Given the particles' ``flags`` and ``phase`` (after a first, complete build), only the lists
-        within ``radius`` of a particle that moves or has moved since the last build are rewritten:
-        every other list sees particles that have not moved since it was written, and no moving
-        particle can reach it before the next rebuild (it is farther than 2h + skin and moves less
-        than half the skin), so it still holds every pair within 2h. In a laser melting run, where
-        only the melt moves, this skips most of the particles."""
+        of the particles within 2h + skin/2 of one that moves or has moved since the last build are
+        rewritten (``_mark_dirty``). Between two builds no particle moves by skin/2 or more (the
+        drift's ``moved`` flag says otherwise), so the moving particles stay farther than 2h from
+        every other list before the next build; and a particle that stopped since the last build
+        rewrote the lists around where it stopped. Every other list therefore still holds every pair
+        within 2h. In a laser melting run, where only the melt moves, this skips most of the
+        particles, and finding the particles to rewrite walks the old lists of the moving ones (the
+        grid is queried only for those that have just begun to move)."""
+        n, device = self.particle_count, self.device
         self.grid.build(x, self.cell)
-        if flags is None or phase is None or not self._complete:
-            self.dirty.fill_(1)
-        else:
-            self.dirty.zero_()
-            wp.launch(_mark_dirty, dim=self.particle_count,
-                      inputs=[self.grid.id, x, self.reference, flags, phase, self.radius, self.period],
-                      outputs=[self.dirty], device=self.device)
+        complete = flags is None or phase is None or not self._complete
+        wp.launch(_begin_rebuild, dim=n, inputs=[self.stale, int(complete)], outputs=[self.dirty, self.written],
+                  device=device)
+        if not complete:
+            wp.launch(_mark_dirty, dim=n,
+                      inputs=[self.grid.id, x, self.reference, flags, phase, self.params, self.period,
+                              self.written, self.stale],
+                      outputs=[self.dirty], device=device)
         wp.launch(
             _build_list,
-            dim=self.particle_count,
+            dim=n,
             inputs=[self.grid.id, x, self.radius, self.period, self.max_neighbors],
-            outputs=[self.count, self.index, self.overflow, self.build_count, self.dirty],
-            device=self.device,
+            outputs=[self.count, self.index, self.overflow, self.build_count, self.dirty, self.stale],
+            device=device,
         )
-        wp.copy(self.reference, x)
+        wp.launch(_end_rebuild, dim=n, inputs=[self.stale, x], outputs=[self.reference], device=device)
         self.stale.zero_()
         self._complete = flags is not None and phase is not None
 

@@ -21,7 +21,7 @@ import warp as wp
 from .boundary import DirichletTemperature
 from .equations.continuity import continuity
 from .equations.dissipation import viscous_heating
-from .equations.heat import advance_temperature, conduction
+from .equations.heat import advance_temperature, conduction, mark_conduction
 from .equations.marker import SURFACE_THRESHOLD, surface_delta_normalisation, surface_marker
 from .equations.momentum import gradient_lattice_moment, momentum
 from .equations.phase import hold_still, phase_from_temperature
@@ -122,6 +122,11 @@ class Solver:
         always 1 without the flow and on the reference path)."""
         self.stepped = wp.zeros(n, dtype=wp.int8, device=device)
         self.everything_active = wp.ones(1, dtype=wp.int32, device=device)
+        self.heat_active = wp.ones(n, dtype=wp.int8, device=device)
+        """1 where the conduction sum must be computed this step (``heat.mark_conduction``; always 1
+        on the reference path)."""
+        self.seen_temperature = wp.zeros(n, dtype=wp.float32, device=device)
+        self.everything_heat = wp.ones(1, dtype=wp.int32, device=device)
         self.stop_time = wp.zeros(1, dtype=wp.float64, device=device)
         self.surface_tension = no_surface_tension()
         if flow is not None:
@@ -131,14 +136,13 @@ class Solver:
         self._neighbors_current = False
         self._graph = None
         self._graph_key = None
-        self._rebuild_every_step = False
 
     def _init_flow(self, flow: FlowOptions) -> None:
         m, n, device = self.model, self.model.particle_count, self.model.device
         if flow.surface_tension is not None:
             if m.dim < 2:
                 raise ValueError(f"flow.surface_tension: needs a 2D or 3D model, got dim = {m.dim}")
-            self.surface_tension = flow.surface_tension.to_warp()
+            self.surface_tension = flow.surface_tension.to_warp(flow.surface_tension_max_temperature)
         p = FlowParams()
         p.sound_speed2 = float(flow.sound_speed) ** 2
         p.gravity = wp.vec3(*(flow.gravity if flow.gravity is not None else m.gravity))
@@ -158,6 +162,8 @@ class Solver:
         p.curvature = int(flow.curvature)
         p.dim = float(m.dim)
         p.skin = float(flow.neighbor_skin * m.h)
+        p.artificial_viscosity = float(flow.artificial_viscosity * flow.sound_speed * m.h)
+        p.density_diffusion = float(flow.density_diffusion * m.h * flow.sound_speed)
         self.flow_params = p
         self.acceleration = wp.zeros(n, dtype=wp.vec3, device=device)
         self.density_rate = wp.zeros(n, dtype=wp.float32, device=device)
@@ -193,8 +199,8 @@ class Solver:
     def find_neighbors(self, state: State) -> None:
         """Neighbours within 2h plus the skin. Without the flow the particles never move: the list
         (or grid) is built once, with the marker. With it, the list is rebuilt when the drift has
-        marked it stale (decided on the device: ``wp.capture_if``), the reference path's grid every
-        step."""
+        marked it stale (decided on the device: ``NeighborList.update``), the reference path's grid
+        every step."""
         if self.flow is None:
             if not self._neighbors_current:
                 self._build_neighbors(state)
@@ -203,10 +209,7 @@ class Solver:
         elif self._query:
             self._build_neighbors(state)
         else:
-            if self._rebuild_every_step:
-                self._build_neighbors(state)
-            else:
-                wp.capture_if(self.neighbors.stale, on_true=lambda: self._build_neighbors(state))
+            self.neighbors.update(state.position, self.model.flags, state.phase)
             self.active.zero_()
             self._launch(mark_active, [self.model.flags, state.phase, self.stepped, *self._pairs(),
                                        self.everything_active, self.active])
@@ -264,11 +267,12 @@ class Solver:
             )
 
     def continuity(self, state: State) -> None:
-        """dρ/dt of the melt, from the current velocities."""
+        """dρ/dt of the melt, from the current velocities, with the density diffusion if it is on."""
         self._launch_pairs(
             continuity,
-            [self.kernel, self.model.flags, state.phase, state.position, state.velocity, state.density,
-             self.model.mass, *self._pairs(), self.density_rate],
+            [self.kernel, self.flow_params, self.material, self.model.flags, state.phase, state.position,
+             state.velocity, state.density, state.temperature, self.model.mass, *self._pairs(),
+             self.density_rate],
         )
 
     def leapfrog(self, state: State) -> None:
@@ -285,12 +289,19 @@ class Solver:
         )
 
     def heat_rates(self, state: State) -> None:
-        """q_i [W/kg]: conduction, viscous dissipation (with the flow), then the sources' heating and
-        losses."""
+        """q_i [W/kg]: conduction (on the list path recomputed only where a temperature changed or a
+        particle moved nearby since the last step), viscous dissipation (with the flow), then the
+        sources' heating and losses."""
+        if not self._query:
+            self.heat_active.zero_()
+            self._launch(mark_conduction, [int(self.flow is not None), self.model.flags, state.phase,
+                                           state.temperature, self.seen_temperature, *self._pairs(),
+                                           self.everything_heat, self.heat_active])
+            self.everything_heat.zero_()
         self._launch_pairs(
             conduction,
             [self.kernel, self.material, state.position, state.temperature, state.density,
-             self.model.mass, *self._pairs(), self.heat_rate],
+             self.model.mass, *self._pairs(), self.heat_active, self.heat_rate],
         )
         if self.flow is not None and self.flow.viscous_dissipation and self.model.material.viscosity > 0.0:
             self._launch_pairs(
@@ -367,6 +378,7 @@ class Solver:
         the flow the phase from the temperature and zero velocity where particles do not move."""
         if self.dirichlet is not None:
             self.dirichlet.apply(state)
+        self.everything_heat.fill_(1)
         if self.flow is not None:
             self._launch(phase_from_temperature, [self.material, state.temperature, state.phase])
             self.update_phase(state)
@@ -425,9 +437,7 @@ class Solver:
 
     def _capture(self, state: State) -> int:
         """Make ``self._graph`` the graph of one step for ``state``, or None where there is none;
-        returns the steps this took. The list rebuild is captured as a conditional node; if that
-        graph cannot be made, as one rebuilt every step (always correct, dearer when the melt is
-        slow); if neither can, there is no graph."""
+        returns the steps this took."""
         device = wp.get_device(self.model.device)
         if not (self.options.graphs and device.is_cuda) or self._graph_key == "failed":
             self._graph = None
@@ -436,20 +446,15 @@ class Solver:
         if key == self._graph_key:
             return 0
         self._graph = None
-        self.step(state)  # loads the modules and makes the grid's first allocations
-        for every_step in (False, True):
-            self._rebuild_every_step = every_step
-            try:
-                with wp.ScopedCapture(device=device, force_module_load=False) as capture:
-                    self.step(state)
-                wp.capture_launch(capture.graph)  # the captured step runs only now
-            except RuntimeError as error:  # instantiation failed on an H100 (driver 580.159)
-                _log.warning("CUDA graph of the step (list rebuild %s) could not be made: %s",
-                             "every step" if every_step else "conditional", error)
-                continue
-            self._graph, self._graph_key = capture.graph, key
-            return 2
-        _log.warning("launching the step's kernels one by one")
-        self._rebuild_every_step = False
-        self._graph_key = "failed"
-        return 1
+        self.step(state)  # loads the modules, makes the first allocations and a complete list
+        try:
+            with wp.ScopedCapture(device=device, force_module_load=False) as capture:
+                self.step(state)
+            wp.capture_launch(capture.graph)  # the captured step runs only now
+        except RuntimeError as error:
+            _log.warning("CUDA graph of the step could not be made (%s): launching its kernels one by one",
+                         error)
+            self._graph_key = "failed"
+            return 1
+        self._graph, self._graph_key = capture.graph, key
+        return 2

@@ -19,10 +19,11 @@ import warp as wp
 
 from ..materials import MaterialParams, conductivity, enthalpy64, phase_of, temperature_of_enthalpy64
 from ..model import FLAG_DIRICHLET, KernelParams
-from ..neighbors import Neighbors, PairKernel, minimum_image
+from ..neighbors import Neighbors, PairKernel, mark_with_neighbors, minimum_image
 from ..smoothing import cubic_grad
+from .phase import moves
 
-__all__ = ["advance_temperature", "apply_dirichlet", "conduction"]
+__all__ = ["advance_temperature", "apply_dirichlet", "conduction", "mark_conduction"]
 
 
 @wp.func
@@ -56,10 +57,14 @@ def _make_conduction(query: bool):
         density: wp.array(dtype=wp.float32),
         mass: wp.array(dtype=wp.float32),
         nb: Neighbors,
+        active: wp.array(dtype=wp.int8),
         heat_rate: wp.array(dtype=wp.float32),
     ):
-        """Write the conduction heating rate [W/kg] of every particle to ``heat_rate`` (overwrites)."""
+        """Write the conduction heating rate [W/kg] of every ``active`` particle to ``heat_rate``
+        (overwrites; the others keep theirs, see ``mark_conduction``)."""
         i = wp.tid()
+        if active[i] == wp.int8(0):
+            return
         xi = x[i]
         ti = temperature[i]
         chi_i = conductivity(mat, ti)
@@ -79,6 +84,34 @@ def _make_conduction(query: bool):
 
 
 conduction = PairKernel(_make_conduction)
+
+
+@wp.kernel
+def mark_conduction(
+    flow: int,
+    flags: wp.array(dtype=wp.int32),
+    phase: wp.array(dtype=wp.int8),
+    temperature: wp.array(dtype=wp.float32),
+    seen: wp.array(dtype=wp.float32),
+    nb: Neighbors,
+    everything: wp.array(dtype=wp.int32),
+    active: wp.array(dtype=wp.int8),
+):
+    """active = 1 (on a zeroed array) for every particle whose conduction sum may differ from the
+    one it was last given: within the list of a particle whose temperature [K] differs from the
+    one ``seen`` at the last call (updated here), or of one that moves (with the flow on, ``flow``
+    = 1: its position and density change); all of them while ``everything[0]`` is set.
+
+    Any other particle has the same neighbours at the same positions, densities and temperatures
+    as when its sum was last computed, so that sum, kept in ``heat_rate``, is still exact: the
+    float32 temperatures are compared bit for bit."""
+    i = wp.tid()
+    t = temperature[i]
+    if everything[0] != 0:
+        active[i] = wp.int8(1)
+    elif t != seen[i] or (flow != 0 and moves(flags[i], phase[i])):
+        mark_with_neighbors(nb, i, active)
+    seen[i] = t
 
 
 @wp.kernel
