@@ -1,6 +1,6 @@
 """Neighbour search: a ``wp.HashGrid`` and a fixed-width neighbour list built from it.
 
-The grid's cell width equals the search radius (2h, plus a skin for moving particles). Warp's grid
+The grid's cells are half the search radius (2h, plus a skin for moving particles) wide. Warp's grid
 wraps cell coordinates modulo its dimensions, so negative coordinates and particles outside the
 first extent still work (they only add candidates, which the distance test removes). A periodic
 axis uses exactly ``L / cell`` cells, and displacements along it take the minimum image.
@@ -187,6 +187,11 @@ def mark_active(
     stepped[i] = wp.int8(0)
 
 
+CELLS_PER_RADIUS = 2
+"""Grid cells per search radius: a query visits 5³ cells of radius/2 (15.6 r³ of candidates) rather
+than 3³ of the radius (27 r³)."""
+
+
 def default_max_neighbors(dim: int, h_over_dx: float, radius_over_h: float = 2.0) -> int:
     """A list width with room for compression: twice the lattice count inside the search radius."""
     r = h_over_dx * radius_over_h
@@ -212,18 +217,22 @@ class NeighborList:
             raise ValueError(f"neighbour radius must be positive, got {radius}")
         lower, upper = (np.asarray(b, dtype=np.float64) for b in bounds)
         extent = np.maximum(upper - lower, 0.0)
-        cell = float(radius)
         periodic_axes = [k for k in range(3) if period[k] > 0.0]
+        cell = float(radius) / CELLS_PER_RADIUS
         if periodic_axes:
-            # one cell width for every axis: each periodic length must hold a whole number of cells
-            counts = [math.floor(period[k] / radius + 1e-9) for k in periodic_axes]
-            cell = period[periodic_axes[0]] / counts[0]
-            for k, c in zip(periodic_axes, counts):
-                if c < 2 or abs(period[k] / cell - round(period[k] / cell)) > 1e-6:
-                    raise ValueError(
-                        f"periodic length {period[k]:g} m along axis {'xyz'[k]} must be at least twice the "
-                        f"neighbour radius {radius:g} m and hold a whole number of cells of width {cell:g} m"
-                    )
+            # one cell width for every axis: each periodic length must hold a whole number of cells,
+            # and more than a query spans (else a cell is visited twice): whole-radius cells if not
+            for per_radius in (CELLS_PER_RADIUS, 1):
+                counts = [math.floor(period[k] * per_radius / radius + 1e-9) for k in periodic_axes]
+                cell = period[periodic_axes[0]] / counts[0]
+                fits = all(abs(period[k] / cell - round(period[k] / cell)) <= 1e-6 for k in periodic_axes)
+                if fits and min(counts) >= (5 if per_radius == 2 else 2):
+                    break
+            else:
+                raise ValueError(
+                    f"periodic lengths {[period[k] for k in periodic_axes]} m must each be more than twice the "
+                    f"neighbour radius {radius:g} m and hold a whole number of cells of one width"
+                )
         dims = []
         for k in range(3):
             if period[k] > 0.0:

@@ -74,7 +74,8 @@ def stable_step(
         sigma = wp.abs(surface_tension(st, temperature[i]))
         if sigma > 0.0:
             tau = wp.min(tau, p.capillary * wp.sqrt(rho * h * h * h / (6.283185307 * sigma)))
-    wp.atomic_min(candidate, 0, tau)
+    if tau < candidate[0]:  # the candidate only decreases: most particles need no atomic
+        wp.atomic_min(candidate, 0, tau)
 
 
 @wp.kernel
