@@ -3,7 +3,9 @@
 # there). Usage: bash benchmarks/gpu_session.sh STEP...   with STEP one of
 #   tests   the test suite's device-parametrised tests on cuda:0 (and their cpu twins)
 #   bench   sph-slm bench on cuda at 30k .. 1M particles, list and query paths -> $OUT/bench_cuda.json
+#   profile benchmarks/profile_step.py on cuda at 500k particles: device time per kernel, graph probes
 #   order   benchmarks/particle_order.py on cuda at 500k particles
+#   droplet3d  benchmarks/verify_flow.py's 3D static drop at the seed's resolution -> $OUT/droplet3d_cuda.json
 #   spot    the spot-melt seed preset                              -> $OUT/spot_summary.json, PNG
 #   track   the track-scan seed preset (conduction only), mono and uniform powders -> $OUT/track_*_summary.json
 #           (TRACK_PRESET=seed-flow: with the melt flow)
@@ -28,7 +30,12 @@ for step in "$@"; do
       timeout ${TESTS_LIMIT_S:-420} python3 -m pytest -q -p no:cacheprovider -k "cuda" tests/ 2>&1 | tail -15 ;;
     bench)
       python3 -m scenarios bench --device cuda --sizes ${BENCH_SIZES:-30000,100000,300000,500000,1000000} \
-        --steps ${BENCH_STEPS:-50} --paths list,query --set powder.bed_file=beds/mono.h5 --out "$OUT/bench_cuda.json" ;;
+        --steps ${BENCH_STEPS:-50} --paths list,query --set powder.bed_file=beds/mono.h5 \
+        --set numerics.cuda_graphs=${GRAPHS:-true} --out "$OUT/bench_cuda${GRAPHS:+_graphs_$GRAPHS}.json" ;;
+    profile)
+      python3 benchmarks/profile_step.py --device cuda --size 500000 --steps 20 --graphs --set powder.bed_file=beds/mono.h5 ;;
+    droplet3d)
+      python3 benchmarks/verify_flow.py --cases droplet3d --device cuda --json "$OUT/droplet3d_cuda.json" ;;
     order)
       python3 benchmarks/particle_order.py --device cuda --size 500000 --steps 50 ;;
     spot)

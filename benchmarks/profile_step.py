@@ -10,9 +10,10 @@ memset of ``--steps`` plain steps on CUDA; the table gives each one's device tim
 share. On the CPU the timer sees nothing, so only the wall time per step is printed.
 
 ``--graphs`` then tries to capture, instantiate and replay graphs of growing parts of the step (the
-heat part, the flow part without the list rebuild, the whole step with the rebuild every step, the
-whole step with the rebuild as a conditional node) and prints for each whether it worked and its
-time per replay: the first one to fail names the part that a graph cannot hold.
+heat part, the flow part without the list rebuild, the whole step with a rebuild forced, the whole
+step as it runs: the rebuild decided on the device) and prints for each whether it worked and its
+time per replay against plain launches: the first one to fail names the part that a graph cannot
+hold.
 """
 
 from __future__ import annotations
@@ -74,17 +75,12 @@ def graph_probes(sim, device: str, steps: int) -> None:
         solver.update_phase(state)
         solver.advance_clock(state)
 
-    def rebuild_every_step():
-        solver._rebuild_every_step = True
-        solver.step(state)
-
-    def conditional_rebuild():
-        solver._rebuild_every_step = False
+    def forced_rebuild():
+        solver.neighbors.stale.fill_(1)
         solver.step(state)
 
     for name, part in [("heat", heat), ("flow without rebuild", flow_without_rebuild),
-                       ("step, rebuild every step", rebuild_every_step),
-                       ("step, conditional rebuild", conditional_rebuild)]:
+                       ("step, list rebuilt", forced_rebuild), ("step", lambda: solver.step(state))]:
         part()  # eager first: module loads and allocations
         try:
             with wp.ScopedCapture(device=device, force_module_load=False) as capture:
@@ -93,9 +89,8 @@ def graph_probes(sim, device: str, steps: int) -> None:
             seconds = timed(device, steps, lambda: wp.capture_launch(capture.graph))
             eager = timed(device, steps, part)
             print(f"graph of {name:28s} ok: {seconds * 1e3:.3f} ms per replay, {eager * 1e3:.3f} ms eager")
-        except Exception as error:  # report and go on to the next part
+        except RuntimeError as error:  # Warp reports capture and instantiation failures so
             print(f"graph of {name:28s} FAILED: {type(error).__name__}: {error}")
-    solver._rebuild_every_step = False
 
 
 def main() -> None:
