@@ -149,6 +149,12 @@ RULES: dict[str, Rule] = {
     "flow.curvature": Rule(choices=("seed", "moment")),
     "flow.delta": Rule(choices=("local", "lattice")),
     "flow.neighbor_skin": Rule(**_NONNEG, le=1.0),
+    "flow.artificial_viscosity": Rule(**_NONNEG, le=10.0),
+    "flow.density_diffusion": Rule(**_NONNEG, le=10.0),
+    "flow.surface_tension_max_temperature": Rule(**_NONNEG, le=1.0e5, unit="K"),
+    "flow.boiling_temperature": Rule(**_POS, le=1.0e5, unit="K"),
+    "flow.vaporisation_heat": Rule(**_POS, le=1.0e9, unit="J/kg"),
+    "flow.molar_mass": Rule(**_POS, le=10.0, unit="kg/mol"),
     # the square droplet
     "droplet.side": Rule(**_POS, lt=1.0, unit="m"),
     "droplet.particles_per_side": Rule(ge=8, le=1000),

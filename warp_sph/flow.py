@@ -15,6 +15,7 @@ import math
 
 import warp as wp
 
+from .equations.evaporation import Evaporation
 from .surface_tension import ConstantSurfaceTension, LinearSurfaceTension, SahooSurfaceTension
 
 __all__ = [
@@ -23,6 +24,7 @@ __all__ = [
     "FlowParams",
     "SurfaceDelta",
     "SurfaceTensionModel",
+    "evaporation_from",
     "surface_tension_from",
 ]
 
@@ -64,7 +66,9 @@ class FlowParams:
     pressure gradient and of the viscous operator (dimensionless), the surface delta's variant
     (``SurfaceDelta``) with its constant 1/s (dimensionless) and the normalisation σ_(d-1)/h^(d-1)
     [1/m^(d-1)] of its surface kernel (divided by that kernel's lattice sum), the curvature
-    normalisation (``CurvatureNormalisation``), the spatial dimension and the neighbour skin [m]."""
+    normalisation (``CurvatureNormalisation``), the spatial dimension, the neighbour skin [m], and
+    the two stabilising terms' coefficients: ν_a = α c_z h of the artificial viscosity and δ h c_z of
+    the density diffusion [m²/s] (0: off)."""
 
     sound_speed2: float
     gravity: wp.vec3
@@ -76,6 +80,8 @@ class FlowParams:
     curvature: int
     dim: float
     skin: float
+    artificial_viscosity: float
+    density_diffusion: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,6 +108,18 @@ class FlowOptions:
         neighbor_skin: extra search radius beyond 2h, as a fraction of h: the list is rebuilt every
             step at the start, and the heat step after the drift still finds every pair within 2h
             while no pair closes by more than the skin in one step.
+        artificial_viscosity: α of Monaghan's (1992) artificial viscosity between approaching moving
+            particles, Π_ij = -α c_z h (u_ij · r_ij)/((r_ij² + η²) ρ̄_ij) (dimensionless, typically
+            0.01-0.1; 0 turns it off; ``equations.momentum``).
+        density_diffusion: δ of the δ-SPH density diffusion of Molteni and Colagrossi (2009) in the
+            continuity equation, on the dynamic density ρ - ρ0(T) (dimensionless, typically 0.1; 0
+            turns it off; ``equations.continuity``).
+        surface_tension_max_temperature: T_max [K], the ceiling of the temperature at which σ(T) and
+            dσ/dT are evaluated (and of the temperature whose surface gradient drives the Marangoni
+            stress), e.g. the boiling point, beyond which the fits are not valid; None: no ceiling
+            (``surface_tension.clipped_temperature``).
+        evaporation: the Hertz-Knudsen-Langmuir evaporative cooling of the free surface
+            (``equations.evaporation``), added to the run's heat sources; None: none.
     """
 
     sound_speed: float
@@ -114,6 +132,10 @@ class FlowOptions:
     viscous_lattice_scale: bool = True
     viscous_dissipation: bool = True
     neighbor_skin: float = 0.1
+    artificial_viscosity: float = 0.0
+    density_diffusion: float = 0.0
+    surface_tension_max_temperature: float | None = None
+    evaporation: Evaporation | None = None
 
     def __post_init__(self):
         if not (math.isfinite(self.sound_speed) and self.sound_speed > 0.0):
@@ -125,6 +147,13 @@ class FlowOptions:
         if not (0.0 <= self.neighbor_skin <= 1.0):
             raise ValueError(f"flow.neighbor_skin: must be in [0, 1] (a fraction of h), got "
                              f"{self.neighbor_skin}")
+        for name in ("artificial_viscosity", "density_diffusion"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value <= 10.0):
+                raise ValueError(f"flow.{name}: must be a number in [0, 10], got {value}")
+        ceiling = self.surface_tension_max_temperature
+        if ceiling is not None and not (math.isfinite(ceiling) and ceiling > 0.0):
+            raise ValueError(f"flow.surface_tension_max_temperature: must be a positive number of K, got {ceiling}")
 
     @classmethod
     def from_table(cls, table: dict, reference_temperature: float) -> FlowOptions:
@@ -134,11 +163,16 @@ class FlowOptions:
         ``"constant"``, ``"linear"`` or ``"sahoo"``), ``sigma`` [N/m], ``dsigma_dT`` [N/(m K)] (the
         linear slope; for Sahoo the -A of its linear part), ``sigma_reference_temperature`` [K],
         ``curvature`` (``"seed"`` or ``"moment"``), ``delta`` (``"local"`` or ``"lattice"``),
-        ``viscous_dissipation`` (bool), ``neighbor_skin`` (a fraction of h). Keys not given
-        take the defaults of this class; ``reference_temperature`` [K] is the default T0 of σ(T).
+        ``viscous_dissipation`` (bool), ``neighbor_skin`` (a fraction of h), ``artificial_viscosity``
+        (α), ``density_diffusion`` (δ), ``surface_tension_max_temperature`` [K] (0: no ceiling),
+        ``evaporation`` (bool) with ``boiling_temperature`` [K], ``vaporisation_heat`` [J/kg] and
+        ``molar_mass`` [kg/mol] (``equations.evaporation.Evaporation``'s defaults if not given). Keys
+        not given take the defaults of this class; ``reference_temperature`` [K] is the default T0 of
+        σ(T).
         """
         known = {"sound_speed", "gravity", "surface_tension", "sigma", "dsigma_dT",
-                 "sigma_reference_temperature", "curvature", "delta", "viscous_dissipation", "neighbor_skin"}
+                 "sigma_reference_temperature", "curvature", "delta", "viscous_dissipation", "neighbor_skin",
+                 "artificial_viscosity", "density_diffusion", "surface_tension_max_temperature"} | _EVAPORATION
         unknown = sorted(set(table) - known)
         if unknown:
             raise ValueError(f"flow.{unknown[0]}: unknown key")
@@ -151,6 +185,7 @@ class FlowOptions:
         if delta not in SurfaceDelta.__members__:
             raise ValueError(f"flow.delta: {table['delta']!r} is not one of 'local', 'lattice'")
         gravity = table.get("gravity")
+        ceiling = float(table.get("surface_tension_max_temperature", 0.0))
         return cls(
             sound_speed=float(table["sound_speed"]),
             gravity=None if gravity is None else tuple(float(g) for g in gravity),
@@ -159,7 +194,21 @@ class FlowOptions:
             delta=SurfaceDelta[delta],
             viscous_dissipation=bool(table.get("viscous_dissipation", True)),
             neighbor_skin=float(table.get("neighbor_skin", 0.1)),
+            artificial_viscosity=float(table.get("artificial_viscosity", 0.0)),
+            density_diffusion=float(table.get("density_diffusion", 0.0)),
+            surface_tension_max_temperature=None if ceiling == 0.0 else ceiling,
+            evaporation=evaporation_from(table),
         )
+
+
+_EVAPORATION = {"evaporation", "boiling_temperature", "vaporisation_heat", "molar_mass"}
+
+
+def evaporation_from(table: dict) -> Evaporation | None:
+    """The evaporation law of ``table["evaporation"]`` = true (see :meth:`FlowOptions.from_table`)."""
+    if not table.get("evaporation", False):
+        return None
+    return Evaporation(**{k: float(table[k]) for k in _EVAPORATION - {"evaporation"} if k in table})
 
 
 def surface_tension_from(table: dict, reference_temperature: float) -> SurfaceTensionModel | None:

@@ -21,6 +21,7 @@ import warp as wp
 from .boundary import DirichletTemperature
 from .equations.continuity import continuity
 from .equations.dissipation import viscous_heating
+from .equations.evaporation import EvaporativeCooling
 from .equations.heat import advance_temperature, conduction, mark_conduction
 from .equations.marker import SURFACE_THRESHOLD, surface_delta_normalisation, surface_marker
 from .equations.momentum import gradient_lattice_moment, momentum
@@ -143,6 +144,8 @@ class Solver:
             if m.dim < 2:
                 raise ValueError(f"flow.surface_tension: needs a 2D or 3D model, got dim = {m.dim}")
             self.surface_tension = flow.surface_tension.to_warp(flow.surface_tension_max_temperature)
+        if flow.evaporation is not None:
+            self.heat_sources.append(EvaporativeCooling(flow.evaporation, m.dim, m.h / m.dx))
         p = FlowParams()
         p.sound_speed2 = float(flow.sound_speed) ** 2
         p.gravity = wp.vec3(*(flow.gravity if flow.gravity is not None else m.gravity))

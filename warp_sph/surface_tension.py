@@ -17,8 +17,16 @@
   is positive below a critical temperature (inward Marangoni flow) when ΔH0 < 0.
 
 Each variant turns into the device struct :class:`SurfaceTensionParams`, read by the ``wp.func``
-:func:`surface_tension` and :func:`surface_tension_slope`; the host methods ``sigma`` and ``slope``
-evaluate the same formulas in float64 for tests and figures.
+:func:`surface_tension` and :func:`surface_tension_slope`; the host methods ``sigma_at`` and
+``slope_at`` evaluate the same formulas in float64 for tests and figures.
+
+A temperature ceiling T_max (``to_warp(max_temperature=...)``, the scenario key
+``flow.surface_tension_max_temperature``) evaluates every law at T̃ = min(T, T_max): σ(T̃) and
+dσ/dT(T̃), and the surface force takes ∇T̃ (``equations.surface``), so the Marangoni stress
+∇_s σ = (dσ/dT)(T̃) ∇_s T̃ vanishes where the melt is hotter than T_max. The fits are measured on
+melts below their boiling point (Sahoo et al. 1988: up to about 2300 K); beyond it the model has no
+evaporation to keep the surface near boiling, and extrapolating σ(T) there (316L boils at about
+3090 K) drives a Marangoni flow the fit says nothing about.
 """
 
 from __future__ import annotations
@@ -38,6 +46,7 @@ __all__ = [
     "LinearSurfaceTension",
     "SahooSurfaceTension",
     "SurfaceTensionParams",
+    "clipped_temperature",
     "no_surface_tension",
     "surface_tension",
     "surface_tension_slope",
@@ -51,10 +60,12 @@ SURFACE_TENSION_SAHOO = 3
 
 @wp.struct
 class SurfaceTensionParams:
-    """Device form of a σ(T) model: ``model`` (one of ``SURFACE_TENSION_*``) and its constants (SI,
-    see the classes of this module; unused fields are 0)."""
+    """Device form of a σ(T) model: ``model`` (one of ``SURFACE_TENSION_*``), the temperature ceiling
+    ``max_temperature`` [K] of its evaluation (1e30: none) and its constants (SI, see the classes of
+    this module; unused fields are 0)."""
 
     model: int
+    max_temperature: float
     sigma0: float
     slope: float
     reference_temperature: float
@@ -73,8 +84,15 @@ def _sahoo_log_term(p: SurfaceTensionParams, T: float):
 
 
 @wp.func
-def surface_tension(p: SurfaceTensionParams, T: float):
-    """σ(T) [N/m] at temperature T [K]."""
+def clipped_temperature(p: SurfaceTensionParams, T: float):
+    """T̃ = min(T, T_max) [K], the temperature the σ(T) law is evaluated at."""
+    return wp.min(T, p.max_temperature)
+
+
+@wp.func
+def surface_tension(p: SurfaceTensionParams, temperature: float):
+    """σ(T̃) [N/m] at temperature T [K] (T̃ = min(T, T_max))."""
+    T = clipped_temperature(p, temperature)
     if p.model == SURFACE_TENSION_CONSTANT:
         return p.sigma0
     if p.model == SURFACE_TENSION_LINEAR:
@@ -89,8 +107,9 @@ def surface_tension(p: SurfaceTensionParams, T: float):
 
 
 @wp.func
-def surface_tension_slope(p: SurfaceTensionParams, T: float):
-    """dσ/dT [N/(m K)] at temperature T [K]."""
+def surface_tension_slope(p: SurfaceTensionParams, temperature: float):
+    """dσ/dT [N/(m K)] at T̃ = min(T, T_max) for temperature T [K]."""
+    T = clipped_temperature(p, temperature)
     if p.model == SURFACE_TENSION_LINEAR:
         return p.slope
     if p.model == SURFACE_TENSION_SAHOO:
@@ -104,9 +123,16 @@ def surface_tension_slope(p: SurfaceTensionParams, T: float):
     return 0.0
 
 
-def _params(model: int, **values: float) -> SurfaceTensionParams:
+NO_CEILING = 1.0e30
+"""``max_temperature`` [K] of a law evaluated at every temperature."""
+
+
+def _params(model: int, max_temperature: float | None = None, **values: float) -> SurfaceTensionParams:
+    if max_temperature is not None:
+        _check("flow.surface_tension_max_temperature", max_temperature, positive=True)
     p = SurfaceTensionParams()
     p.model = model
+    p.max_temperature = NO_CEILING if max_temperature is None else float(max_temperature)
     for name in ("sigma0", "slope", "reference_temperature", "gas_constant", "surface_excess",
                  "segregation", "activity", "adsorption_enthalpy"):
         setattr(p, name, float(values.get(name, 0.0)))
@@ -133,8 +159,9 @@ class ConstantSurfaceTension:
     def __post_init__(self):
         _check("surface_tension.sigma", self.sigma, positive=True)
 
-    def to_warp(self) -> SurfaceTensionParams:
-        return _params(SURFACE_TENSION_CONSTANT, sigma0=self.sigma)
+    def to_warp(self, max_temperature: float | None = None) -> SurfaceTensionParams:
+        """The device struct; ``max_temperature`` [K] the ceiling T_max (None: none)."""
+        return _params(SURFACE_TENSION_CONSTANT, max_temperature, sigma0=self.sigma)
 
     def sigma_at(self, T) -> np.ndarray:
         """σ [N/m] at temperatures T [K] (any shape)."""
@@ -159,8 +186,9 @@ class LinearSurfaceTension:
         _check("surface_tension.slope", self.slope)
         _check("surface_tension.reference_temperature", self.reference_temperature, positive=True)
 
-    def to_warp(self) -> SurfaceTensionParams:
-        return _params(SURFACE_TENSION_LINEAR, sigma0=self.sigma0, slope=self.slope,
+    def to_warp(self, max_temperature: float | None = None) -> SurfaceTensionParams:
+        """The device struct; ``max_temperature`` [K] the ceiling T_max (None: none)."""
+        return _params(SURFACE_TENSION_LINEAR, max_temperature, sigma0=self.sigma0, slope=self.slope,
                        reference_temperature=self.reference_temperature)
 
     def sigma_at(self, T) -> np.ndarray:
@@ -192,9 +220,10 @@ class SahooSurfaceTension:
             _check(f"surface_tension.{name}", getattr(self, name), positive=True)
         _check("surface_tension.adsorption_enthalpy", self.adsorption_enthalpy)
 
-    def to_warp(self) -> SurfaceTensionParams:
+    def to_warp(self, max_temperature: float | None = None) -> SurfaceTensionParams:
+        """The device struct; ``max_temperature`` [K] the ceiling T_max (None: none)."""
         return _params(
-            SURFACE_TENSION_SAHOO, sigma0=self.sigma0, slope=-self.temperature_coefficient,
+            SURFACE_TENSION_SAHOO, max_temperature, sigma0=self.sigma0, slope=-self.temperature_coefficient,
             reference_temperature=self.reference_temperature, gas_constant=self.gas_constant,
             surface_excess=self.surface_excess, segregation=self.segregation, activity=self.activity,
             adsorption_enthalpy=self.adsorption_enthalpy,

@@ -2,6 +2,7 @@
 
     (du/dt)_i = - Σ_j m_j (p_i + p_j)/(ρ_i ρ_j) ∇_i W_ij                                  pressure
                 + Σ_j m_j (μ_i + μ_j)/(ρ_i ρ_j) (u_i - u_j) (r_ij · ∇_i W_ij)/(r_ij² + η²) / M   viscosity
+                - Σ_j m_j Π_ij ∇_i W_ij   (moving pairs only)                           artificial viscosity
                 + g                                                                     gravity
 
 [m/s²]. The pressure term is the symmetric form of Monaghan (1992), Annu. Rev. Astron. Astrophys.
@@ -15,6 +16,18 @@ pair forces m_i a_ij are antisymmetric, so momentum is conserved to round-off. M
 moment of the Brookshaw operator (``smoothing.laplacian_lattice_moment``; 0.995 in 2D at h = 1.5 d0)
 when ``FlowParams.viscous_scale`` = 1/M, else 1. Walls (``equations.wall``) enter with their pressure
 and ghost velocity; non-moving particles get zero acceleration.
+
+The artificial viscosity is Monaghan's (1992, eq. 4.1, without its quadratic β term):
+
+    Π_ij = -ν_a (u_ij · r_ij)/(r_ij² + η²) / ρ̄_ij   if u_ij · r_ij < 0 (approaching), else 0,
+    ν_a = α c_z h  [m²/s],   ρ̄_ij = (ρ_i + ρ_j)/2,
+
+between two moving particles (``FlowParams.artificial_viscosity`` = ν_a; α = 0, the default, turns it
+off). It is symmetric in i, j, so the pair forces stay antisymmetric (momentum to round-off), zero
+for separating pairs and repulsive along r_ij for approaching ones: it takes kinetic energy out of
+compressive motions only (the acoustic noise of a weakly compressible melt), and acts as a shear
+viscosity of about α c_z h/(2(d + 2)) (Monaghan 2005, Rep. Prog. Phys. 68, 1703) in
+shear flows that also compress. Its dissipated energy is not added to the heat equation.
 """
 
 from __future__ import annotations
@@ -29,7 +42,7 @@ from ..neighbors import Neighbors, PairKernel, minimum_image
 from ..smoothing import cubic_dwdr_numpy, cubic_grad
 from .phase import moves
 
-__all__ = ["gradient_lattice_moment", "momentum", "morris_pair", "pressure_pair"]
+__all__ = ["artificial_viscosity_pair", "gradient_lattice_moment", "momentum", "morris_pair", "pressure_pair"]
 
 
 def gradient_lattice_moment(dim: int, h_over_dx: float) -> float:
@@ -57,18 +70,31 @@ def morris_pair(
     return mj * mu_sum / (rho_i * rho_j) * wp.dot(d, grad) / (r * r + eta2) * uij
 
 
+@wp.func
+def artificial_viscosity_pair(mj: float, nu_a: float, rho_i: float, rho_j: float, uij: wp.vec3, d: wp.vec3,
+                              r: float, grad: wp.vec3, eta2: float):
+    """-m_j Π_ij ∇_i W_ij [m/s²] with Monaghan's Π_ij for ν_a = α c_z h [m²/s] (0 for separating pairs)."""
+    approach = wp.dot(uij, d)
+    if approach >= 0.0:
+        return wp.vec3(0.0, 0.0, 0.0)
+    pi_ij = -nu_a * approach / (r * r + eta2) / (0.5 * (rho_i + rho_j))
+    return -mj * pi_ij * grad
+
+
 @wp.struct
 class _Acceleration:
     pressure: wp.vec3
     viscous: wp.vec3
+    artificial: wp.vec3
 
 
 @wp.func
-def _momentum_pair(kp: KernelParams, x: wp.array(dtype=wp.vec3), viscous_velocity: wp.array(dtype=wp.vec3),
-                   density: wp.array(dtype=wp.float32), pressure: wp.array(dtype=wp.float32),
-                   mass: wp.array(dtype=wp.float32), xi: wp.vec3, ui: wp.vec3, rho_i: float, pi: float,
-                   mu_sum: float, acc: _Acceleration, j: int):
-    """acc plus particle j's pressure and viscous terms [m/s²]."""
+def _momentum_pair(kp: KernelParams, fp: FlowParams, flags: wp.array(dtype=wp.int32),
+                   phase: wp.array(dtype=wp.int8), x: wp.array(dtype=wp.vec3),
+                   viscous_velocity: wp.array(dtype=wp.vec3), density: wp.array(dtype=wp.float32),
+                   pressure: wp.array(dtype=wp.float32), mass: wp.array(dtype=wp.float32), xi: wp.vec3,
+                   ui: wp.vec3, rho_i: float, pi: float, mu_sum: float, acc: _Acceleration, j: int):
+    """acc plus particle j's pressure, viscous and (if j moves) artificial viscous terms [m/s²]."""
     d = minimum_image(xi - x[j], kp.period)
     r = wp.length(d)
     out = acc
@@ -76,8 +102,11 @@ def _momentum_pair(kp: KernelParams, x: wp.array(dtype=wp.vec3), viscous_velocit
         grad = cubic_grad(d, r, kp.inv_h, kp.norm)
         rho_j = density[j]
         out.pressure = acc.pressure + pressure_pair(mass[j], pi, pressure[j], rho_i, rho_j, grad)
-        out.viscous = acc.viscous + morris_pair(mass[j], mu_sum, rho_i, rho_j, ui - viscous_velocity[j], d, r,
-                                                grad, kp.eta2)
+        uij = ui - viscous_velocity[j]
+        out.viscous = acc.viscous + morris_pair(mass[j], mu_sum, rho_i, rho_j, uij, d, r, grad, kp.eta2)
+        if fp.artificial_viscosity > 0.0 and moves(flags[j], phase[j]):
+            out.artificial = acc.artificial + artificial_viscosity_pair(mass[j], fp.artificial_viscosity, rho_i,
+                                                                        rho_j, uij, d, r, grad, kp.eta2)
     return out
 
 
@@ -97,7 +126,8 @@ def _make_momentum(query: bool):
         nb: Neighbors,
         acceleration: wp.array(dtype=wp.vec3),
     ):
-        """Write the acceleration [m/s²] from pressure, viscosity and gravity (overwrites)."""
+        """Write the acceleration [m/s²] from pressure, viscosity, artificial viscosity and gravity
+        (overwrites)."""
         i = wp.tid()
         if not moves(flags[i], phase[i]):
             acceleration[i] = wp.vec3(0.0, 0.0, 0.0)
@@ -110,16 +140,18 @@ def _make_momentum(query: bool):
         acc = _Acceleration()
         acc.pressure = wp.vec3(0.0, 0.0, 0.0)
         acc.viscous = wp.vec3(0.0, 0.0, 0.0)
+        acc.artificial = wp.vec3(0.0, 0.0, 0.0)
         if wp.static(query):
             for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
                 if j != i:
-                    acc = _momentum_pair(kp, x, viscous_velocity, density, pressure, mass, xi, ui, rho_i, pi,
-                                         mu_sum, acc, j)
+                    acc = _momentum_pair(kp, fp, flags, phase, x, viscous_velocity, density, pressure, mass, xi,
+                                         ui, rho_i, pi, mu_sum, acc, j)
         else:
             for k in range(nb.count[i]):
-                acc = _momentum_pair(kp, x, viscous_velocity, density, pressure, mass, xi, ui, rho_i, pi,
-                                     mu_sum, acc, nb.index[k, i])
-        acceleration[i] = fp.pressure_scale * acc.pressure + fp.viscous_scale * acc.viscous + fp.gravity
+                acc = _momentum_pair(kp, fp, flags, phase, x, viscous_velocity, density, pressure, mass, xi, ui,
+                                     rho_i, pi, mu_sum, acc, nb.index[k, i])
+        acceleration[i] = (fp.pressure_scale * acc.pressure + fp.viscous_scale * acc.viscous + acc.artificial
+                           + fp.gravity)
 
     return momentum
 

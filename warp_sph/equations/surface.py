@@ -4,7 +4,7 @@ For a moving surface particle i (R_i = 1: marker C_i <= 0.95, ``equations.marker
 
     n_i = ∇C_i/|∇C_i|                                       unit normal, pointing into the melt
     κ_i = -(1/N_i) Σ_j (m_j/ρ_j) R_j (n_j - n_i) · ∇_i W_ij   curvature [1/m], > 0 on a convex drop
-    ∇T_i = (1/C_i) Σ_j (m_j/ρ_j) (T_j - T_i) ∇_i W_ij          [K/m]
+    ∇T_i = (1/C_i) Σ_j (m_j/ρ_j) (T̃_j - T̃_i) ∇_i W_ij          [K/m], T̃ = min(T, T_max)
     F_i = [σ_i κ_i n_i + (dσ/dT)_i (∇T_i - n_i (n_i · ∇T_i))] δ_i     [N/m³]
     δ_i = |∇C_i| / s                                        surface delta [1/m]
 
@@ -35,7 +35,12 @@ from ..flow import FlowParams
 from ..model import KernelParams
 from ..neighbors import Neighbors, PairKernel, minimum_image
 from ..smoothing import cubic_grad, cubic_w, cubic_w_numpy, kernel_normalisation
-from ..surface_tension import SurfaceTensionParams, surface_tension, surface_tension_slope
+from ..surface_tension import (
+    SurfaceTensionParams,
+    clipped_temperature,
+    surface_tension,
+    surface_tension_slope,
+)
 from .phase import moves
 
 __all__ = ["surface_delta_density", "surface_force", "surface_kernel_norm"]
@@ -130,9 +135,9 @@ class _SurfaceSum:
 
 
 @wp.func
-def _surface_pair(kp: KernelParams, flags: wp.array(dtype=wp.int32), phase: wp.array(dtype=wp.int8),
-                  surface: wp.array(dtype=wp.int8), x: wp.array(dtype=wp.vec3), density: wp.array(dtype=wp.float32),
-                  mass: wp.array(dtype=wp.float32), temperature: wp.array(dtype=wp.float32),
+def _surface_pair(kp: KernelParams, st: SurfaceTensionParams, flags: wp.array(dtype=wp.int32),
+                  phase: wp.array(dtype=wp.int8), surface: wp.array(dtype=wp.int8), x: wp.array(dtype=wp.vec3),
+                  density: wp.array(dtype=wp.float32), mass: wp.array(dtype=wp.float32), temperature: wp.array(dtype=wp.float32),
                   color_gradient: wp.array(dtype=wp.vec3), xi: wp.vec3, ni: wp.vec3, ti: float,
                   acc: _SurfaceSum, j: int):
     """acc plus particle j's terms of the curvature, ∇T and the two tangential moments."""
@@ -143,7 +148,7 @@ def _surface_pair(kp: KernelParams, flags: wp.array(dtype=wp.int32), phase: wp.a
         vj = mass[j] / density[j]
         grad = cubic_grad(d, r, kp.inv_h, kp.norm)
         moment = -vj * wp.outer(d, grad)
-        out.grad_t = acc.grad_t + vj * (temperature[j] - ti) * grad
+        out.grad_t = acc.grad_t + vj * (clipped_temperature(st, temperature[j]) - ti) * grad
         out.m_all = acc.m_all + moment
         if surface[j] != wp.int8(0) and moves(flags[j], phase[j]):
             gj = color_gradient[j]
@@ -184,7 +189,7 @@ def _make_surface_force(query: bool):
             return
         ni = color_gradient[i] / gl
         xi = x[i]
-        ti = temperature[i]
+        ti = clipped_temperature(st, temperature[i])
         acc = _SurfaceSum()
         acc.normaliser = mass[i] / density[i] * cubic_w(0.0, kp.inv_h, kp.norm)
         acc.div = wp.float32(0.0)
@@ -194,12 +199,12 @@ def _make_surface_force(query: bool):
         if wp.static(query):
             for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
                 if j != i:
-                    acc = _surface_pair(kp, flags, phase, surface, x, density, mass, temperature, color_gradient,
-                                        xi, ni, ti, acc, j)
+                    acc = _surface_pair(kp, st, flags, phase, surface, x, density, mass, temperature,
+                                        color_gradient, xi, ni, ti, acc, j)
         else:
             for k in range(nb.count[i]):
-                acc = _surface_pair(kp, flags, phase, surface, x, density, mass, temperature, color_gradient, xi,
-                                    ni, ti, acc, nb.index[k, i])
+                acc = _surface_pair(kp, st, flags, phase, surface, x, density, mass, temperature,
+                                    color_gradient, xi, ni, ti, acc, nb.index[k, i])
         grad_t = acc.grad_t
         if fp.curvature == 1:
             tangential_surf = (wp.trace(acc.m_surf) - wp.dot(ni, acc.m_surf * ni)) / (fp.dim - 1.0)
