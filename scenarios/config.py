@@ -148,6 +148,7 @@ RULES: dict[str, Rule] = {
     "flow.sigma_reference_temperature": Rule(**_POS, le=1.0e5, unit="K"),
     "flow.curvature": Rule(choices=("seed", "moment")),
     "flow.delta": Rule(choices=("local", "lattice")),
+    "flow.surface_force": Rule(choices=("csf", "stress")),
     "flow.neighbor_skin": Rule(**_NONNEG, le=1.0),
     "flow.artificial_viscosity": Rule(**_NONNEG, le=10.0),
     "flow.density_diffusion": Rule(**_NONNEG, le=10.0),

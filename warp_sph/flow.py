@@ -23,6 +23,7 @@ __all__ = [
     "FlowOptions",
     "FlowParams",
     "SurfaceDelta",
+    "SurfaceForce",
     "SurfaceTensionModel",
     "evaporation_from",
     "surface_tension_from",
@@ -60,6 +61,21 @@ class SurfaceDelta(enum.IntEnum):
     LOCAL = 1
 
 
+class SurfaceForce(enum.IntEnum):
+    """How the surface tension and Marangoni force enters the momentum equation.
+
+    * ``CSF``: the continuum surface force F = [σκ n + ∇_s σ] δ on each surface particle (SPEC.md
+      section 2; ``equations.surface``), exact for the closed-form cases, but its sum over a
+      fragment of a few particles is not zero.
+    * ``STRESS``: the divergence of the surface stress σ δ (I - n n) in the symmetric pair form of the
+      pressure term (Lafaurie et al. 1994; Hu and Adams 2006; ``equations.surface_stress``):
+      momentum-conserving, so no piece of melt is pushed as a whole by its own surface tension.
+    """
+
+    CSF = 0
+    STRESS = 1
+
+
 @wp.struct
 class FlowParams:
     """Device constants of the flow: c_z² [m²/s²], gravity [m/s²], the lattice normalisations of the
@@ -68,7 +84,8 @@ class FlowParams:
     [1/m^(d-1)] of its surface kernel (divided by that kernel's lattice sum), the curvature
     normalisation (``CurvatureNormalisation``), the spatial dimension, the neighbour skin [m], and
     the two stabilising terms' coefficients: ν_a = α c_z h of the artificial viscosity and δ h c_z of
-    the density diffusion [m²/s] (0: off)."""
+    the density diffusion [m²/s] (0: off), and 1/Θ of the surface stress (dimensionless,
+    ``equations.surface_stress``)."""
 
     sound_speed2: float
     gravity: wp.vec3
@@ -82,6 +99,7 @@ class FlowParams:
     skin: float
     artificial_viscosity: float
     density_diffusion: float
+    stress_scale: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,6 +136,7 @@ class FlowOptions:
             dσ/dT are evaluated (and of the temperature whose surface gradient drives the Marangoni
             stress), e.g. the boiling point, beyond which the fits are not valid; None: no ceiling
             (``surface_tension.clipped_temperature``).
+        surface_force: the form of the surface force (``SurfaceForce``).
         evaporation: the Hertz-Knudsen-Langmuir evaporative cooling of the free surface
             (``equations.evaporation``), added to the run's heat sources; None: none.
     """
@@ -135,6 +154,7 @@ class FlowOptions:
     artificial_viscosity: float = 0.0
     density_diffusion: float = 0.0
     surface_tension_max_temperature: float | None = None
+    surface_force: SurfaceForce = SurfaceForce.CSF
     evaporation: Evaporation | None = None
 
     def __post_init__(self):
@@ -163,6 +183,7 @@ class FlowOptions:
         ``"constant"``, ``"linear"`` or ``"sahoo"``), ``sigma`` [N/m], ``dsigma_dT`` [N/(m K)] (the
         linear slope; for Sahoo the -A of its linear part), ``sigma_reference_temperature`` [K],
         ``curvature`` (``"seed"`` or ``"moment"``), ``delta`` (``"local"`` or ``"lattice"``),
+        ``surface_force`` (``"csf"`` or ``"stress"``),
         ``viscous_dissipation`` (bool), ``neighbor_skin`` (a fraction of h), ``artificial_viscosity``
         (α), ``density_diffusion`` (δ), ``surface_tension_max_temperature`` [K] (0: no ceiling),
         ``evaporation`` (bool) with ``boiling_temperature`` [K], ``vaporisation_heat`` [J/kg] and
@@ -172,7 +193,8 @@ class FlowOptions:
         """
         known = {"sound_speed", "gravity", "surface_tension", "sigma", "dsigma_dT",
                  "sigma_reference_temperature", "curvature", "delta", "viscous_dissipation", "neighbor_skin",
-                 "artificial_viscosity", "density_diffusion", "surface_tension_max_temperature"} | _EVAPORATION
+                 "artificial_viscosity", "density_diffusion", "surface_tension_max_temperature",
+                 "surface_force"} | _EVAPORATION
         unknown = sorted(set(table) - known)
         if unknown:
             raise ValueError(f"flow.{unknown[0]}: unknown key")
@@ -184,6 +206,9 @@ class FlowOptions:
         delta = str(table.get("delta", "local")).upper()
         if delta not in SurfaceDelta.__members__:
             raise ValueError(f"flow.delta: {table['delta']!r} is not one of 'local', 'lattice'")
+        surface_force = str(table.get("surface_force", "csf")).upper()
+        if surface_force not in SurfaceForce.__members__:
+            raise ValueError(f"flow.surface_force: {table['surface_force']!r} is not one of 'csf', 'stress'")
         gravity = table.get("gravity")
         ceiling = float(table.get("surface_tension_max_temperature", 0.0))
         return cls(
@@ -197,6 +222,7 @@ class FlowOptions:
             artificial_viscosity=float(table.get("artificial_viscosity", 0.0)),
             density_diffusion=float(table.get("density_diffusion", 0.0)),
             surface_tension_max_temperature=None if ceiling == 0.0 else ceiling,
+            surface_force=SurfaceForce[surface_force],
             evaporation=evaporation_from(table),
         )
 

@@ -28,8 +28,9 @@ from .equations.momentum import gradient_lattice_moment, momentum
 from .equations.phase import hold_still, phase_from_temperature
 from .equations.state_equation import equation_of_state
 from .equations.surface import surface_delta_density, surface_force, surface_kernel_norm
+from .equations.surface_stress import surface_stress, surface_stress_force, surface_stress_lattice_moment
 from .equations.wall import wall_pressure_velocity
-from .flow import FlowOptions, FlowParams, SurfaceDelta
+from .flow import FlowOptions, FlowParams, SurfaceDelta, SurfaceForce
 from .integrator import drift, kick
 from .model import Model
 from .neighbors import NeighborList, default_max_neighbors, mark_active
@@ -167,6 +168,8 @@ class Solver:
         p.skin = float(flow.neighbor_skin * m.h)
         p.artificial_viscosity = float(flow.artificial_viscosity * flow.sound_speed * m.h)
         p.density_diffusion = float(flow.density_diffusion * m.h * flow.sound_speed)
+        stress = flow.surface_force == SurfaceForce.STRESS and m.dim >= 2
+        p.stress_scale = 1.0 / surface_stress_lattice_moment(m.dim, h_over_dx) if stress else 0.0
         self.flow_params = p
         self.acceleration = wp.zeros(n, dtype=wp.vec3, device=device)
         self.density_rate = wp.zeros(n, dtype=wp.float32, device=device)
@@ -175,6 +178,8 @@ class Solver:
         self.density_carry = wp.zeros(n, dtype=wp.float32, device=device)
         self.curvature = wp.zeros(n, dtype=wp.float32, device=device)
         self.delta_density = wp.zeros(n, dtype=wp.float32, device=device)
+        self.surface_stress = wp.zeros(n if flow.surface_force == SurfaceForce.STRESS else 0, dtype=wp.mat33,
+                                       device=device)
         self.moved_too_far = wp.zeros(1, dtype=wp.int32, device=device)
 
     def _time_step_params(self) -> TimeStepParams:
@@ -248,7 +253,8 @@ class Solver:
         self.everything_active.zero_()
 
     def forces(self, state: State) -> None:
-        """Accelerations: pressure gradient, Morris viscosity, gravity, then the surface force."""
+        """Accelerations: pressure gradient, Morris viscosity, artificial viscosity, gravity, then the
+        surface force (CSF, or the divergence of the surface stress)."""
         m, fp = self.model, self.flow_params
         self._launch_pairs(
             momentum,
@@ -262,6 +268,18 @@ class Solver:
                     [self.kernel, fp, m.flags, state.phase, state.surface, state.position, state.density,
                      m.mass, state.color_gradient, *self._pairs(), self.delta_density],
                 )
+            if self.flow.surface_force == SurfaceForce.STRESS:
+                self._launch(
+                    surface_stress,
+                    [fp, self.surface_tension, m.flags, state.phase, state.surface, state.temperature,
+                     state.color_gradient, self.delta_density, self.surface_stress],
+                )
+                self._launch_pairs(
+                    surface_stress_force,
+                    [self.kernel, m.flags, state.phase, state.position, state.density, m.mass, self.surface_stress,
+                     *self._pairs(), self.acceleration],
+                )
+                return
             self._launch_pairs(
                 surface_force,
                 [self.kernel, fp, self.surface_tension, m.flags, state.phase, state.surface, state.position,

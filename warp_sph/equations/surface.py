@@ -43,7 +43,8 @@ from ..surface_tension import (
 )
 from .phase import moves
 
-__all__ = ["surface_delta_density", "surface_force", "surface_kernel_norm"]
+__all__ = ["moving_surface_gradient", "surface_delta", "surface_delta_density", "surface_force",
+           "surface_kernel_norm"]
 
 
 def surface_kernel_norm(dim: int, h: float, dx: float) -> float:
@@ -60,12 +61,21 @@ def surface_kernel_norm(dim: int, h: float, dx: float) -> float:
 
 
 @wp.func
-def _free_surface_gradient(flags: wp.array(dtype=wp.int32), phase: wp.array(dtype=wp.int8),
+def moving_surface_gradient(flags: wp.array(dtype=wp.int32), phase: wp.array(dtype=wp.int8),
                            surface: wp.array(dtype=wp.int8), color_gradient: wp.array(dtype=wp.vec3), i: int):
     """|∇C_i| [1/m] of a moving surface particle, 0 for any other (the surface terms skip those)."""
     if not moves(flags[i], phase[i]) or surface[i] == wp.int8(0):
         return wp.float32(0.0)
     return wp.length(color_gradient[i])
+
+
+@wp.func
+def surface_delta(fp: FlowParams, gradient_length: float, delta_density: float):
+    """δ_i = |∇C_i|/s [1/m]: s the lattice constant (``SurfaceDelta.LATTICE``) or the local s_i
+    (``LOCAL``, ``delta_density`` from :func:`surface_delta_density`)."""
+    if fp.delta == 1:
+        return gradient_length / delta_density
+    return gradient_length * fp.delta_scale
 
 
 @wp.func
@@ -102,7 +112,7 @@ def _make_surface_delta_density(query: bool):
         surface particle, 0 elsewhere."""
         i = wp.tid()
         delta_density[i] = 0.0
-        gl = _free_surface_gradient(flags, phase, surface, color_gradient, i)
+        gl = moving_surface_gradient(flags, phase, surface, color_gradient, i)
         if gl <= 0.0:
             return
         ni = color_gradient[i] / gl
@@ -184,7 +194,7 @@ def _make_surface_force(query: bool):
         the surface) to ``curvature``."""
         i = wp.tid()
         curvature[i] = 0.0
-        gl = _free_surface_gradient(flags, phase, surface, color_gradient, i)
+        gl = moving_surface_gradient(flags, phase, surface, color_gradient, i)
         if gl <= 0.0:
             return
         ni = color_gradient[i] / gl
@@ -217,9 +227,7 @@ def _make_surface_force(query: bool):
         sigma = surface_tension(st, ti)
         slope = surface_tension_slope(st, ti)
         tangential_grad = grad_t - ni * wp.dot(ni, grad_t)
-        delta = gl * fp.delta_scale
-        if fp.delta == 1:
-            delta = gl / delta_density[i]
+        delta = surface_delta(fp, gl, delta_density[i])
         force = (sigma * kappa * ni + slope * tangential_grad) * delta
         acceleration[i] = acceleration[i] + force / density[i]
         curvature[i] = kappa
