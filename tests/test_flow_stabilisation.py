@@ -13,11 +13,14 @@ import warp as wp
 
 from warp_sph import FLAG_FIXED, Model, Solver, SolverOptions, State, lattice
 from warp_sph.equations.evaporation import Evaporation
-from warp_sph.flow import FlowOptions
+from warp_sph.equations.surface_stress import surface_stress_lattice_moment
+from warp_sph.flow import FlowOptions, SurfaceForce
 from warp_sph.flow_cases import isothermal_liquid
 from warp_sph.materials import Material
+from warp_sph.shapes import disc_of_rings
 from warp_sph.smoothing import cubic_dwdr_numpy, laplacian_lattice_moment
 from warp_sph.surface_tension import (
+    ConstantSurfaceTension,
     LinearSurfaceTension,
     SahooSurfaceTension,
     SurfaceTensionParams,
@@ -278,3 +281,67 @@ def test_evaporation_from_a_flat_melt_surface(device):
     np.testing.assert_allclose(power, law.heat_flux_at(3500.0) * 2 * n * DX, rtol=1e-4)
     middle = np.abs(positions[:, 1] - 4.5 * DX) < 2.0 * DX
     assert np.all(loss[middle] == 0.0)
+
+
+def stress_forces(device, positions, volumes, temperature, surface_tension, surface_force, flags=None):
+    """Accelerations [m/s²] from the surface force alone (pressure and viscosity zero)."""
+    n = len(positions)
+    material = isothermal_liquid(RHO, 0.0)
+    flags = np.zeros(n, np.int32) if flags is None else flags
+    model = Model.build(dim=2, dx=DX, h_over_dx=1.5, material=material, positions=positions, mass=RHO * volumes,
+                        flags=flags, device=device)
+    st = State.from_numpy(device, position=positions, density=np.full(n, RHO), temperature=temperature)
+    flow = FlowOptions(sound_speed=1.0, gravity=(0.0, 0.0, 0.0), surface_tension=surface_tension,
+                       surface_force=surface_force)
+    solver = Solver(model, SolverOptions(), flow=flow)
+    solver.prepare(st)
+    solver.find_neighbors(st)
+    solver.surface_marker(st)
+    solver.pressure(st)
+    st.pressure.zero_()
+    solver.forces(st)
+    return solver.acceleration.numpy().astype(np.float64)
+
+
+def test_surface_stress_moves_no_fragment_as_a_whole(device):
+    """A fragment of five melt particles at uneven temperatures (Sahoo σ(T)): the CSF forces on it sum
+    to a net push (4 % of Σ V |a| here), the surface stress's to zero (antisymmetric pairs)."""
+    positions = np.array([[0.0, 0.0, 0.0], [1.0, 0.1, 0.0], [2.1, 0.0, 0.0], [0.6, 0.9, 0.0], [1.5, 1.0, 0.0]]) * DX
+    volumes = np.full(5, DX**2)
+    temperature = np.array([1900.0, 2300.0, 2600.0, 2000.0, 2900.0])
+    scale = SahooSurfaceTension().sigma_at(2000.0) / (RHO * DX**2)
+    net = {}
+    for form in (SurfaceForce.CSF, SurfaceForce.STRESS):
+        acc = stress_forces(device, positions, volumes, temperature, SahooSurfaceTension(), form)
+        assert np.abs(acc).max() > 0.01 * scale
+        net[form] = np.linalg.norm(np.sum(volumes[:, None] * acc, axis=0)) / np.sum(volumes * np.linalg.norm(acc, axis=1))
+    assert net[SurfaceForce.CSF] > 0.02  # 4 % of the forces' magnitudes
+    assert net[SurfaceForce.STRESS] < 1e-6
+
+
+def test_surface_stress_laplace_force_of_a_disc(device):
+    """The inward force on the upper half of a disc (R = 19.5 d0, rings) is 2σ, the Laplace pressure
+    times the diameter, for a pressure of σ/R: 0.980 of it with the stress divided by its flat-lattice
+    moment Θ = 0.728 (0.713 without; R = 9.5 d0 gives 0.962, the CSF 0.98 at both radii)."""
+    assert abs(surface_stress_lattice_moment(2, 1.5) - 0.7279) < 1e-4
+    assert abs(surface_stress_lattice_moment(3, 1.5) - 0.7400) < 1e-4
+    positions, volumes = disc_of_rings(20 * DX, DX)
+    acc = stress_forces(device, positions, volumes, np.full(len(volumes), 298.0), ConstantSurfaceTension(0.07),
+                        SurfaceForce.STRESS)
+    upper = positions[:, 1] > 0.0
+    inward = -np.sum(RHO * volumes[upper] * acc[upper, 1])
+    np.testing.assert_allclose(inward, 2 * 0.07, rtol=0.025)
+
+
+def test_surface_stress_marangoni_force_on_a_flat_surface(device):
+    """A flat free surface with T linear along it: the tangential force per unit area from the surface
+    stress is τ = (dσ/dT)(dT/dx), towards the high σ (the CSF's test, ``test_flow_kernels``)."""
+    positions = lattice(2, [12, 10, 1], DX)
+    bottom = positions[:, 1] < 3 * DX
+    temperature = 1000.0 + 1.0e3 * (positions[:, 0] - 6 * DX)
+    acc = stress_forces(device, positions, np.full(len(positions), DX**2), temperature,
+                        LinearSurfaceTension(0.05, -1.0e-4, 1000.0), SurfaceForce.STRESS,
+                        flags=np.where(bottom, FLAG_FIXED, 0).astype(np.int32))
+    middle = (positions[:, 0] > 4 * DX) & (positions[:, 0] < 8 * DX)
+    force = np.sum(RHO * DX**2 * acc[middle, 0]) / (4 * DX)
+    np.testing.assert_allclose(force, -1.0e-4 * 1.0e3, rtol=0.03)
