@@ -60,15 +60,14 @@ RUN_FILES = ("config.toml", "summary.json", "particles.h5", "particles.xdmf", "c
 
 
 class _EveryNSteps:
-    """A solver monitor that launches ``guard.launch(state)`` after every n-th step."""
+    """A solver monitor that raises the guard's flags after every n-th step (the device counts the
+    steps, so that the monitor can be part of a captured step)."""
 
     def __init__(self, guard, n: int):
-        self.guard, self.n, self.count = guard, n, 0
+        self.guard, self.n = guard, n
 
     def after_step(self, state) -> None:
-        self.count += 1
-        if self.count % self.n == 0:
-            self.guard.launch(state)
+        self.guard.launch(state, every=self.n)
 
 
 class SimulationFailed(RuntimeError):

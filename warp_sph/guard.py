@@ -110,10 +110,15 @@ def guard_flags(
     step: wp.array(dtype=wp.int64),
     first_step: wp.array(dtype=wp.int64),
     first_index: wp.array(dtype=wp.int32),
+    every: wp.int64,
 ):
-    """Raise the flags of ``GUARD_CHECKS`` failed by particle i: the first step and the lowest index."""
-    i = wp.tid()
+    """Raise the flags of ``GUARD_CHECKS`` failed by particle i: the first step and the lowest index;
+    only at steps that are a multiple of ``every`` (decided on the device, so that a CUDA graph of
+    the step holds the check)."""
     s = step[0]
+    if every > wp.int64(1) and s % every != wp.int64(0):
+        return
+    i = wp.tid()
     x = position[i]
     u = velocity[i]
     rho = density[i]
@@ -226,7 +231,7 @@ class Guard:
         p.temperature_min = float(s.min_temperature)
         p.temperature_max = float(s.max_temperature)
         self.params = p
-        self._recorded = None
+        self._recorded = {}
 
     def _box(self):
         lo, hi = (np.asarray(b, dtype=np.float64) for b in self.model.bounds)
@@ -239,24 +244,27 @@ class Guard:
         axes = [0.0 if p > 0.0 else 1.0 for p in self.model.period]
         return tuple(lower.tolist()), tuple(upper.tolist()), tuple(axes)
 
-    def launch(self, state) -> None:
-        """Raise the flags for ``state`` (device work only: no synchronisation, no allocation).
+    def launch(self, state, every: int = 1) -> None:
+        """Raise the flags for ``state`` (device work only: no synchronisation, no allocation), if
+        its step count is a multiple of ``every``.
 
         The two launches are recorded once per set of state arrays and replayed (a replay costs a
         few microseconds on the host, a fresh launch tens), so that following every step is cheap."""
         arrays = (state.position, state.velocity, state.density, state.temperature, state.step, state.time)
-        key = tuple(id(a) for a in arrays)
-        if self._recorded is None or self._recorded[0] != key:
-            self._recorded = (key, arrays, self._record(state))
-        for command in self._recorded[2]:
+        key = (*(id(a) for a in arrays), every)
+        if key not in self._recorded:
+            if len(self._recorded) >= 4:  # states come and go (restarts): keep the last few
+                self._recorded.clear()
+            self._recorded[key] = (arrays, self._record(state, every))
+        for command in self._recorded[key][1]:
             command.launch()
 
-    def _record(self, state) -> list:
+    def _record(self, state, every: int) -> list:
         device = self.model.device
         flags = wp.launch(
             guard_flags, dim=self.model.particle_count,
             inputs=[self.params, state.position, state.velocity, state.density, state.temperature, state.step,
-                    self.first_step, self.first_index],
+                    self.first_step, self.first_index, wp.int64(every)],
             device=device, record_cmd=True,
         )
         capture = wp.launch(
