@@ -128,6 +128,8 @@ class Solver:
         """1 where the conduction sum must be computed this step (``heat.mark_conduction``; always 1
         on the reference path)."""
         self.seen_temperature = wp.zeros(n, dtype=wp.float32, device=device)
+        self.near_motion = self.active if flow is not None else wp.zeros(n, dtype=wp.int8, device=device)
+        """The particles near motion (``active``) with the flow, none without (for the conduction)."""
         self.everything_heat = wp.ones(1, dtype=wp.int32, device=device)
         self.stop_time = wp.zeros(1, dtype=wp.float64, device=device)
         self.surface_tension = no_surface_tension()
@@ -322,7 +324,7 @@ class Solver:
         self._launch_pairs(
             conduction,
             [self.kernel, self.material, state.position, state.temperature, state.density,
-             self.model.mass, *self._pairs(), self.heat_active, self.heat_rate],
+             self.model.mass, *self._pairs(), self.heat_active, self.near_motion, self.heat_rate],
         )
         if self.flow is not None and self.flow.viscous_dissipation and self.model.material.viscosity > 0.0:
             self._launch_pairs(

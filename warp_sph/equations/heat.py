@@ -58,12 +58,14 @@ def _make_conduction(query: bool):
         mass: wp.array(dtype=wp.float32),
         nb: Neighbors,
         active: wp.array(dtype=wp.int8),
+        near_motion: wp.array(dtype=wp.int8),
         heat_rate: wp.array(dtype=wp.float32),
     ):
-        """Write the conduction heating rate [W/kg] of every ``active`` particle to ``heat_rate``
-        (overwrites; the others keep theirs, see ``mark_conduction``)."""
+        """Write the conduction heating rate [W/kg] of every particle marked ``active`` or
+        ``near_motion`` to ``heat_rate`` (overwrites; the others keep theirs, see
+        ``mark_conduction``)."""
         i = wp.tid()
-        if active[i] == wp.int8(0):
+        if active[i] == wp.int8(0) and near_motion[i] == wp.int8(0):
             return
         xi = x[i]
         ti = temperature[i]
@@ -97,19 +99,20 @@ def mark_conduction(
     everything: wp.array(dtype=wp.int32),
     active: wp.array(dtype=wp.int8),
 ):
-    """active = 1 (on a zeroed array) for every particle whose conduction sum may differ from the
-    one it was last given: within the list of a particle whose temperature [K] differs from the
-    one ``seen`` at the last call (updated here), or of one that moves (with the flow on, ``flow``
-    = 1: its position and density change); all of them while ``everything[0]`` is set.
+    """active = 1 (on a zeroed array) for every particle within the list of one whose temperature
+    [K] differs from the one ``seen`` at the last call (updated here), all of them while
+    ``everything[0]`` is set. With the flow on (``flow`` = 1) a moving particle marks nothing: it
+    and its neighbours are the ``near_motion`` set of ``neighbors.mark_active``, which the
+    conduction kernel adds (a moving particle's position and density change too).
 
-    Any other particle has the same neighbours at the same positions, densities and temperatures
-    as when its sum was last computed, so that sum, kept in ``heat_rate``, is still exact: the
-    float32 temperatures are compared bit for bit."""
+    Any particle in neither set has the same neighbours at the same positions, densities and
+    temperatures as when its sum was last computed, so that sum, kept in ``heat_rate``, is still
+    exact: the float32 temperatures are compared bit for bit."""
     i = wp.tid()
     t = temperature[i]
     if everything[0] != 0:
         active[i] = wp.int8(1)
-    elif t != seen[i] or (flow != 0 and moves(flags[i], phase[i])):
+    elif t != seen[i] and not (flow != 0 and moves(flags[i], phase[i])):
         mark_with_neighbors(nb, i, active)
     seen[i] = t
 
