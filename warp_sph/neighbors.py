@@ -226,7 +226,7 @@ class NeighborList:
                 counts = [math.floor(period[k] * per_radius / radius + 1e-9) for k in periodic_axes]
                 cell = period[periodic_axes[0]] / counts[0]
                 fits = all(abs(period[k] / cell - round(period[k] / cell)) <= 1e-6 for k in periodic_axes)
-                if fits and min(counts) >= (5 if per_radius == 2 else 2):
+                if fits and min(counts) >= (2 if per_radius == 1 else 2 * per_radius + 1):
                     break
             else:
                 raise ValueError(
