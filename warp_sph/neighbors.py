@@ -120,20 +120,21 @@ def _mark_dirty(
     nb: Neighbors,
     period: wp.vec3,
     written: wp.array(dtype=wp.int8),
+    skin: float,
     stale: wp.array(dtype=wp.int32),
     dirty: wp.array(dtype=wp.int8),
 ):
     """dirty = 1 (on a zeroed array) for every particle that moves or has moved since the last build,
     and for every particle within 2h + skin/2 of one: those on its list where the last build wrote
-    it (``written``: it was within skin/2 of where it is now, so they were within the list's 2h +
-    skin), else those the grid finds within the list's radius. Nothing while the list is not
-    ``stale``."""
+    it (``written``) from less than skin/2 [m] away (so that they were within the list's 2h + skin),
+    else those the grid finds within the list's radius. Nothing while the list is not ``stale``."""
     if stale[0] == 0:
         return
     i = wp.tid()
     xi = x[i]
-    if moves(flags[i], phase[i]) or wp.length(xi - reference[i]) > 0.0:
-        if written[i] != wp.int8(0):
+    shift = wp.length(xi - reference[i])
+    if moves(flags[i], phase[i]) or shift > 0.0:
+        if written[i] != wp.int8(0) and shift < 0.5 * skin:
             mark_with_neighbors(nb, i, dirty)
         else:
             for j in wp.hash_grid_query(grid, xi, nb.radius):
@@ -178,7 +179,9 @@ def mark_active(
     in the last drift (``stepped``, cleared here); all of them while ``everything[0]`` is set.
 
     A particle left inactive has the same neighbours at the same positions with the same densities
-    as when its marker and wall terms were last computed, so those need not be computed again."""
+    as when its marker and wall terms were last computed, so those need not be computed again,
+    provided the list has a skin: one that has just left a neighbour's 2h is then still on its list
+    (the solver sets ``everything`` at every step without one)."""
     i = wp.tid()
     if everything[0] != 0:
         active[i] = wp.int8(1)
@@ -210,9 +213,11 @@ class NeighborList:
         period: periodic lengths [m] along x, y, z (0 where the axis is not periodic).
         max_neighbors: list width; exceeding it sets ``overflow`` (read with ``overflowed``).
         device: Warp device.
+        skin: the part of ``radius`` [m] beyond the interaction range (2h), for the partial rebuild.
     """
 
-    def __init__(self, particle_count, radius, bounds, period=(0.0, 0.0, 0.0), max_neighbors=64, device="cpu"):
+    def __init__(self, particle_count, radius, bounds, period=(0.0, 0.0, 0.0), max_neighbors=64, device="cpu",
+                 skin=0.0):
         if radius <= 0.0:
             raise ValueError(f"neighbour radius must be positive, got {radius}")
         lower, upper = (np.asarray(b, dtype=np.float64) for b in bounds)
@@ -241,6 +246,7 @@ class NeighborList:
                 dims.append(int(min(max(math.ceil(extent[k] / cell) + 2, 1), 256)))
         self.particle_count = int(particle_count)
         self.radius = float(radius)
+        self.skin = float(skin)
         self.cell = cell
         self.period = wp.vec3(*[float(p) for p in period])
         self.max_neighbors = int(max_neighbors)
@@ -295,7 +301,8 @@ class NeighborList:
         rewrote the lists around where it stopped. Every other list therefore still holds every pair
         within 2h. In a laser melting run, where only the melt moves, this skips most of the
         particles, and finding the particles to rewrite walks the old lists of the moving ones (the
-        grid is queried only for those that have just begun to move)."""
+        grid is queried only for those whose list is older than the last build, having just begun
+        to move, or that have moved skin/2 or more since it: always without a skin)."""
         n, device = self.particle_count, self.device
         self.grid.build(x, self.cell)
         complete = flags is None or phase is None or not self._complete
@@ -304,7 +311,7 @@ class NeighborList:
         if not complete:
             wp.launch(_mark_dirty, dim=n,
                       inputs=[self.grid.id, x, self.reference, flags, phase, self.params, self.period,
-                              self.written, self.stale],
+                              self.written, self.skin, self.stale],
                       outputs=[self.dirty], device=device)
         wp.launch(
             _build_list,

@@ -111,7 +111,8 @@ class Solver:
         radius_over_h = 2.0 + skin
         width = options.max_neighbors or default_max_neighbors(model.dim, h_over_dx, radius_over_h)
         self.neighbors = NeighborList(
-            n, radius_over_h * model.h, model.bounds, period=model.period, max_neighbors=width, device=device
+            n, radius_over_h * model.h, model.bounds, period=model.period, max_neighbors=width, device=device,
+            skin=skin * model.h,
         )
         self.kernel = model.kernel_params()
         self.material = model.material.to_warp()
@@ -220,6 +221,9 @@ class Solver:
             self._build_neighbors(state)
         else:
             self.neighbors.update(state.position, self.model.flags, state.phase)
+            if self.neighbors.skin <= 0.0:
+                # without a skin a particle that left a neighbour's 2h is on no list to mark it by
+                self.everything_active.fill_(1)
             self.active.zero_()
             self._launch(mark_active, [self.model.flags, state.phase, self.stepped, *self._pairs(),
                                        self.everything_active, self.active])
