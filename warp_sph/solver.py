@@ -181,7 +181,7 @@ class Solver:
         self.density_carry = wp.zeros(n, dtype=wp.float32, device=device)
         self.curvature = wp.zeros(n, dtype=wp.float32, device=device)
         self.delta_density = wp.zeros(n, dtype=wp.float32, device=device)
-        self.surface_stress = wp.zeros(n if flow.surface_force == SurfaceForce.STRESS else 0, dtype=wp.mat33,
+        self.surface_stress = wp.zeros(n if flow.surface_force == SurfaceForce.STRESS else 0, dtype=wp.vec4,
                                        device=device)
         self.moved_too_far = wp.zeros(1, dtype=wp.int32, device=device)
 

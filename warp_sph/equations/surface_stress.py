@@ -91,29 +91,42 @@ def surface_stress(
     temperature: wp.array(dtype=wp.float32),
     color_gradient: wp.array(dtype=wp.vec3),
     delta_density: wp.array(dtype=wp.float32),
-    stress: wp.array(dtype=wp.mat33),
+    stress: wp.array(dtype=wp.vec4),
 ):
-    """Write S_i = σ(T̃_i) δ_i (I - n_i n_i)/Θ [N/m²] of every moving surface particle, 0 elsewhere."""
+    """Write S_i = t_i (I - n_i n_i) with t_i = σ(T̃_i) δ_i/Θ [N/m²] of every moving surface
+    particle as (t_i, n_i) [N/m², unit vector], (0, 0, 0, 0) elsewhere."""
     i = wp.tid()
     gl = moving_surface_gradient(flags, phase, surface, color_gradient, i)
     if gl <= 0.0:
-        stress[i] = wp.mat33(0.0)
+        stress[i] = wp.vec4(0.0)
         return
     n = color_gradient[i] / gl
-    delta = surface_delta(fp, gl, delta_density[i])
-    stress[i] = fp.stress_scale * surface_tension(st, temperature[i]) * delta * (wp.identity(n=3, dtype=float) - wp.outer(n, n))
+    t = fp.stress_scale * surface_tension(st, temperature[i]) * surface_delta(fp, gl, delta_density[i])
+    stress[i] = wp.vec4(t, n[0], n[1], n[2])
+
+
+@wp.func
+def stress_dot(s: wp.vec4, g: wp.vec3):
+    """S · g = t (g - n (n · g)) for S = (t, n) of ``surface_stress``."""
+    n = wp.vec3(s[1], s[2], s[3])
+    return s[0] * (g - n * wp.dot(n, g))
 
 
 @wp.func
 def _stress_pair(kp: KernelParams, x: wp.array(dtype=wp.vec3), density: wp.array(dtype=wp.float32),
-                 mass: wp.array(dtype=wp.float32), stress: wp.array(dtype=wp.mat33), xi: wp.vec3, si: wp.mat33,
-                 j: int):
-    """m_j (S_i/ρ_i² + S_j/ρ_j²) · ∇_i W_ij with S_i/ρ_i² given as ``si`` [m/s²]."""
+                 mass: wp.array(dtype=wp.float32), stress: wp.array(dtype=wp.vec4), xi: wp.vec3, si: wp.vec4,
+                 rho_i: float, j: int):
+    """m_j (S_i/ρ_i² + S_j/ρ_j²) · ∇_i W_ij [m/s²]; nothing to read further where neither particle
+    carries a stress (the inside of the melt)."""
+    sj = stress[j]
+    if si[0] == 0.0 and sj[0] == 0.0:
+        return wp.vec3(0.0, 0.0, 0.0)
     d = minimum_image(xi - x[j], kp.period)
     r = wp.length(d)
     if r < kp.support:
         rho_j = density[j]
-        return mass[j] * ((si + stress[j] / (rho_j * rho_j)) * cubic_grad(d, r, kp.inv_h, kp.norm))
+        g = cubic_grad(d, r, kp.inv_h, kp.norm)
+        return mass[j] * (stress_dot(si, g) / (rho_i * rho_i) + stress_dot(sj, g) / (rho_j * rho_j))
     return wp.vec3(0.0, 0.0, 0.0)
 
 
@@ -126,7 +139,7 @@ def _make_surface_stress_force(query: bool):
         x: wp.array(dtype=wp.vec3),
         density: wp.array(dtype=wp.float32),
         mass: wp.array(dtype=wp.float32),
-        stress: wp.array(dtype=wp.mat33),
+        stress: wp.array(dtype=wp.vec4),
         nb: Neighbors,
         acceleration: wp.array(dtype=wp.vec3),
     ):
@@ -136,15 +149,15 @@ def _make_surface_stress_force(query: bool):
             return
         xi = x[i]
         rho_i = density[i]
-        si = stress[i] / (rho_i * rho_i)
+        si = stress[i]
         acc = wp.vec3(0.0, 0.0, 0.0)
         if wp.static(query):
             for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
                 if j != i:
-                    acc += _stress_pair(kp, x, density, mass, stress, xi, si, j)
+                    acc += _stress_pair(kp, x, density, mass, stress, xi, si, rho_i, j)
         else:
             for k in range(nb.count[i]):
-                acc += _stress_pair(kp, x, density, mass, stress, xi, si, nb.index[k, i])
+                acc += _stress_pair(kp, x, density, mass, stress, xi, si, rho_i, nb.index[k, i])
         acceleration[i] = acceleration[i] + acc
 
     return surface_stress_force
