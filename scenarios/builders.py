@@ -64,7 +64,7 @@ def laser_solver(config: dict, model: Model, laser: Laser) -> Solver:
     """The solver of a laser scenario: the beam, the ``[losses]`` of its surface, the ``[flow]``."""
     num, lo = config["numerics"], config["losses"]
     sources = [
-        LaserSource(laser, model.dx, model.bounds, model.device),
+        LaserSource(laser, model.dx, model.bounds, model.device, flags=model.flags),
         SurfaceLosses(lo["convection"], lo["emissivity"], lo["ambient"], model.dim, num["h_over_dx"], lo["melt_only"]),
     ]
     return Solver(model, solver_options(num), heat_sources=sources, flow=flow_options(config))

@@ -189,6 +189,7 @@ RULES: dict[str, Rule] = {
     "guard.max_speed": Rule(ge=0.0, le=1.0e9, unit="m/s"),
     "guard.min_temperature": Rule(ge=0.0, le=1.0e6, unit="K"),
     "guard.max_temperature": Rule(ge=0.0, le=1.0e9, unit="K"),
+    "guard.outflow": Rule(choices=("stop", "remove")),
 }
 
 

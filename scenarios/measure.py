@@ -12,8 +12,12 @@ __all__ = ["melt_pool", "melted", "statistics", "track_profile"]
 
 
 def melted(snapshot: dict, threshold: float) -> np.ndarray:
-    """Particles whose peak temperature reached ``threshold`` [K], boolean shape [N]."""
-    return np.asarray(snapshot["peak_temperature"]) >= threshold
+    """Particles whose peak temperature reached ``threshold`` [K] and that are still in the domain
+    (not ``removed`` by the outflow), boolean shape [N]."""
+    hot = np.asarray(snapshot["peak_temperature"]) >= threshold
+    if "removed" in snapshot:
+        hot &= np.asarray(snapshot["removed"]) == 0
+    return hot
 
 
 def melt_pool(snapshot: dict, axis_xy, surface_z: float, threshold: float, dx: float) -> dict:

@@ -46,7 +46,8 @@ from warp_sph.io import (
     write_text_atomic,
     write_xdmf,
 )
-from warp_sph.model import FLAG_DIRICHLET
+from warp_sph.model import FLAG_DIRICHLET, FLAG_REMOVED
+from warp_sph.outflow import Outflow
 from warp_sph.runtime import resolve_device
 
 from .base import Scenario, Simulation, scenario_named
@@ -228,6 +229,8 @@ class _Run:
         self.every_chunks = int(config.get("guard", {}).get("every_chunks", 1))
         self.guard_every_steps = int(config.get("guard", {}).get("every_steps", 1))
         self.guard = Guard(sim.model, guard_settings(config))
+        removing = config.get("guard", {}).get("outflow", "stop") == "remove"
+        self.outflow = Outflow(sim.model, self.guard) if removing else None
         self.config_text = dumps(config)
         self.records: list[dict] = []
         self.next_output = 0
@@ -297,16 +300,17 @@ class _Run:
     @contextlib.contextmanager
     def guarded_steps(self):
         """While inside, the solver raises the guard's flags after every ``guard.every_steps`` steps
-        (a monitor of the solver's step; device work only)."""
-        if self.guard_every_steps <= 0:
-            yield
-            return
-        monitor = _EveryNSteps(self.guard, self.guard_every_steps)
-        self.sim.solver.monitors.append(monitor)
+        (a monitor of the solver's step; device work only), after the outflow's removal of the
+        particles that left the box where ``guard.outflow = "remove"``."""
+        monitors = [] if self.outflow is None else [self.outflow]
+        if self.guard_every_steps > 0:
+            monitors.append(_EveryNSteps(self.guard, self.guard_every_steps))
+        self.sim.solver.monitors.extend(monitors)
         try:
             yield
         finally:
-            self.sim.solver.monitors.remove(monitor)
+            for monitor in monitors:
+                self.sim.solver.monitors.remove(monitor)
 
     @contextlib.contextmanager
     def stop_signals(self):
@@ -415,6 +419,11 @@ def execute_run(request: RunRequest, sim: Simulation, quiet: bool = False) -> di
     }
     if audited and run.records:
         summary["energy_audit"] = run.records[-1]["energy"]
+    if run.outflow is not None:
+        removed = (sim.model.flags.numpy() & FLAG_REMOVED) != 0
+        mass = sim.model.mass.numpy().astype(np.float64)
+        summary["removed_particles"] = int(np.count_nonzero(removed))
+        summary["removed_mass_fraction"] = float(mass[removed].sum() / mass.sum())
     summary.update(scenario.summarize(config, run.records, snap))
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     write_figures(scenario, config, run.records, out)

@@ -26,6 +26,8 @@ import dataclasses
 import numpy as np
 import warp as wp
 
+from .model import FLAG_REMOVED
+
 __all__ = ["GUARD_CHECKS", "Guard", "GuardHit", "GuardSettings"]
 
 #: what each flag means, in reporting order
@@ -111,14 +113,17 @@ def guard_flags(
     first_step: wp.array(dtype=wp.int64),
     first_index: wp.array(dtype=wp.int32),
     every: wp.int64,
+    flags: wp.array(dtype=wp.int32),
 ):
     """Raise the flags of ``GUARD_CHECKS`` failed by particle i: the first step and the lowest index;
     only at steps that are a multiple of ``every`` (decided on the device, so that a CUDA graph of
-    the step holds the check)."""
+    the step holds the check). Particles taken out of the flow (``FLAG_REMOVED``) are not checked."""
     s = step[0]
     if every > wp.int64(1) and s % every != wp.int64(0):
         return
     i = wp.tid()
+    if (flags[i] & FLAG_REMOVED) != 0:
+        return
     x = position[i]
     u = velocity[i]
     rho = density[i]
@@ -264,7 +269,7 @@ class Guard:
         flags = wp.launch(
             guard_flags, dim=self.model.particle_count,
             inputs=[self.params, state.position, state.velocity, state.density, state.temperature, state.step,
-                    self.first_step, self.first_index, wp.int64(every)],
+                    self.first_step, self.first_index, wp.int64(every), self.model.flags],
             device=device, record_cmd=True,
         )
         capture = wp.launch(
@@ -302,6 +307,8 @@ class Guard:
         u = state.velocity.numpy().astype(np.float64)
         rho = state.density.numpy().astype(np.float64)
         t = state.temperature.numpy().astype(np.float64)
+        kept = (self.model.flags.numpy() & FLAG_REMOVED) == 0
+        x, u, rho, t = x[kept], u[kept], rho[kept], t[kept]
         axes = np.asarray(self.axes) > 0
         with np.errstate(invalid="ignore", over="ignore"):
             outside = ((x < np.asarray(self.lower)) | (x > np.asarray(self.upper)))[:, axes].any(axis=1)

@@ -26,6 +26,8 @@ import math
 import numpy as np
 import warp as wp
 
+from .model import FLAG_REMOVED
+
 __all__ = ["EntryHeight", "Laser", "LaserProfile", "LaserSource", "ScanPath"]
 
 
@@ -218,9 +220,11 @@ def column_of(p: LaserParams, x: wp.vec3):
 
 
 @wp.kernel
-def _column_tops(p: LaserParams, x: wp.array(dtype=wp.vec3), tops: wp.array(dtype=wp.float32)):
+def _column_tops(p: LaserParams, flags: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
+                 tops: wp.array(dtype=wp.float32)):
     i = wp.tid()
-    wp.atomic_max(tops, column_of(p, x[i]), x[i][2])
+    if (flags[i] & FLAG_REMOVED) == 0:
+        wp.atomic_max(tops, column_of(p, x[i]), x[i][2])
 
 
 @wp.kernel
@@ -233,12 +237,15 @@ def _laser_heating(
     powers: wp.array(dtype=wp.float32),
     half_dx: float,
     tops: wp.array(dtype=wp.float32),
+    flags: wp.array(dtype=wp.int32),
     x: wp.array(dtype=wp.vec3),
     density: wp.array(dtype=wp.float32),
     source_rate: wp.array(dtype=wp.float32),
 ):
-    """source_rate += Q_L / ρ [W/kg]."""
+    """source_rate += Q_L / ρ [W/kg] (none for particles taken out of the flow, ``FLAG_REMOVED``)."""
     i = wp.tid()
+    if (flags[i] & FLAG_REMOVED) != 0:
+        return
     beam = beam_at(time[0], times, starts, ends, powers, p.segment_count)
     power = beam[2]
     if power <= 0.0:
@@ -264,12 +271,15 @@ class LaserSource:
             from the highest particle centre to the surface).
         bounds: (lower, upper) corners [m] of the particle cloud (columns cover its x-y extent).
         device: Warp device.
+        flags: the model's particle flags (``Model.flags``, int32 [N]): particles with
+            ``FLAG_REMOVED`` are neither heated nor taken for the surface; None: no such particles.
     """
 
-    def __init__(self, laser: Laser, dx: float, bounds, device: str):
+    def __init__(self, laser: Laser, dx: float, bounds, device: str, flags: wp.array | None = None):
         self.laser = laser
         self.dx = float(dx)
         self.device = device
+        self.flags = flags
         path = laser.path
         self.times = wp.array(path.times, dtype=wp.float64, device=device)
         self.starts = wp.array(path.starts.astype(np.float32), dtype=wp.vec2, device=device)
@@ -290,13 +300,16 @@ class LaserSource:
 
     def add_heating(self, state, source_rate, loss_rate) -> None:
         n = state.position.shape[0]
+        if self.flags is None:
+            self.flags = wp.zeros(n, dtype=wp.int32, device=self.device)
         if self.laser.entry == EntryHeight.SURFACE:
             self.tops.fill_(-1.0e30)
-            wp.launch(_column_tops, dim=n, inputs=[self.params, state.position, self.tops], device=self.device)
+            wp.launch(_column_tops, dim=n, inputs=[self.params, self.flags, state.position, self.tops],
+                      device=self.device)
         wp.launch(
             _laser_heating,
             dim=n,
             inputs=[self.params, state.time, self.times, self.starts, self.ends, self.powers, 0.5 * self.dx,
-                    self.tops, state.position, state.density, source_rate],
+                    self.tops, self.flags, state.position, state.density, source_rate],
             device=self.device,
         )

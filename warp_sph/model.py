@@ -15,12 +15,14 @@ import warp as wp
 from .materials import Material
 from .smoothing import kernel_normalisation, laplacian_lattice_moment
 
-__all__ = ["FLAG_DIRICHLET", "FLAG_FIXED", "KernelParams", "Model"]
+__all__ = ["FLAG_DIRICHLET", "FLAG_FIXED", "FLAG_REMOVED", "KernelParams", "Model"]
 
 FLAG_FIXED = 1
 """Particle never moves, even when molten (walls, prescribed-temperature particles)."""
 FLAG_DIRICHLET = 2
 """Particle temperature is prescribed by a boundary function, not by the heat equation."""
+FLAG_REMOVED = 4
+"""Particle left the domain and was taken out of the flow (``warp_sph.outflow``; set with FLAG_FIXED)."""
 
 
 @wp.struct

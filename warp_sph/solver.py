@@ -97,6 +97,9 @@ class Solver:
         flow: FlowOptions | None = None,
     ):
         self.model = model
+        self.flags = model.flags
+        """The model's flags (an attribute here so that checkpoints carry what ``warp_sph.outflow``
+        changes in them)."""
         self.options = options
         self.dirichlet = dirichlet
         self.heat_sources = list(heat_sources)

@@ -12,6 +12,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..model import FLAG_REMOVED
 from .atomic import atomic_path
 
 __all__ = ["SNAPSHOT_FIELDS", "append_snapshot", "read_snapshots", "snapshot_arrays", "snapshot_steps",
@@ -29,6 +30,7 @@ SNAPSHOT_FIELDS = {
     "phase": (np.int8, "0 solid, 1 mushy, 2 melt"),
     "mass": (np.float32, "kg"),
     "surface": (np.int8, "1 where C <= 0.95"),
+    "removed": (np.int8, "1: left the domain, out of the flow (warp_sph.outflow)"),
 }
 
 
@@ -38,6 +40,7 @@ def snapshot_arrays(state, model) -> dict[str, np.ndarray]:
     out = {name: host[name] for name in SNAPSHOT_FIELDS if name in host}
     out["id"] = model.ids.numpy().copy()
     out["mass"] = model.mass.numpy().copy()
+    out["removed"] = ((model.flags.numpy() & FLAG_REMOVED) != 0).astype(np.int8)
     out["time"] = host["time"]
     out["step"] = host["step"]
     return out

@@ -1,0 +1,70 @@
+"""Outflow: melt that leaves the domain is taken out of the flow instead of stopping the run.
+
+A laser track throws droplets of melt off the pool (spatter). With ``guard.outflow = "remove"`` a
+moving particle found outside the guard's box (``warp_sph.guard``) after a step is marked
+``FLAG_REMOVED | FLAG_FIXED`` and stopped where it is: it no longer moves, and far from every other
+particle it exchanges neither momentum nor heat; the laser does not see it (``warp_sph.laser``),
+the measurements leave it out (``scenarios.measure``) and the guard does not check it. Its mass and
+enthalpy stay in the totals, so mass is conserved and the energy audit still closes. Outflow
+boundaries of this kind are common practice in SPH codes (particles that leave the domain are
+excluded from the computation, e.g. DualSPHysics; Crespo et al. 2015, Comput. Phys. Commun. 187,
+204). The run's summary reports the count and the mass fraction removed.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from .equations.phase import moves
+from .model import FLAG_FIXED, FLAG_REMOVED
+
+__all__ = ["Outflow", "remove_outside"]
+
+
+@wp.kernel
+def remove_outside(
+    lower: wp.vec3,
+    upper: wp.vec3,
+    axes: wp.vec3,
+    phase: wp.array(dtype=wp.int8),
+    position: wp.array(dtype=wp.vec3),
+    flags: wp.array(dtype=wp.int32),
+    velocity: wp.array(dtype=wp.vec3),
+    removed: wp.array(dtype=wp.int32),
+):
+    """Mark every moving particle outside the box [m] (along the axes where ``axes`` > 0)
+    FLAG_REMOVED | FLAG_FIXED, zero its velocity and count it in ``removed[0]``."""
+    i = wp.tid()
+    f = flags[i]
+    if not moves(f, phase[i]):
+        return
+    x = position[i]
+    outside = int(0)
+    for k in range(3):
+        if axes[k] > 0.0 and (x[k] < lower[k] or x[k] > upper[k]):
+            outside = 1
+    if outside != 0:
+        flags[i] = f | FLAG_FIXED | FLAG_REMOVED
+        velocity[i] = wp.vec3(0.0, 0.0, 0.0)
+        wp.atomic_add(removed, 0, 1)
+
+
+class Outflow:
+    """A solver monitor (``Solver.monitors``) removing the particles that leave ``guard``'s box
+    after every step; device work only.
+
+    Args:
+        model: the run's model (its flags are changed in place).
+        guard: the :class:`warp_sph.guard.Guard` whose box bounds the domain.
+    """
+
+    def __init__(self, model, guard):
+        self.model = model
+        self.lower, self.upper, self.axes = (wp.vec3(*v) for v in (guard.lower, guard.upper, guard.axes))
+        self.removed = wp.zeros(1, dtype=wp.int32, device=model.device)
+        """Particles removed since this monitor was made (device counter)."""
+
+    def after_step(self, state) -> None:
+        wp.launch(remove_outside, dim=self.model.particle_count,
+                  inputs=[self.lower, self.upper, self.axes, state.phase, state.position],
+                  outputs=[self.model.flags, state.velocity, self.removed], device=self.model.device)
