@@ -14,7 +14,6 @@ import pytest
 import warp as wp
 
 from warp_sph import FLAG_FIXED, Model, Solver, SolverOptions, State, lattice
-from warp_sph.equations.dissipation import viscous_heating
 from warp_sph.equations.wall import wall_pressure_velocity
 from warp_sph.flow import CurvatureNormalisation, FlowOptions, SurfaceDelta
 from warp_sph.flow_cases import isothermal_liquid
@@ -105,9 +104,7 @@ def test_viscous_dissipation_is_nonnegative_and_equals_the_work_of_viscosity(dev
     model, st, solver, acc = viscous_acceleration(device, positions, velocity, period, 0.5)
     solver.heat_rate.zero_()
 
-    wp.launch(viscous_heating.listed, dim=model.particle_count, device=device,
-              inputs=[solver.kernel, solver.flow_params, solver.material, model.flags, st.phase, st.position,
-                      solver.viscous_velocity, st.density, model.mass, solver.neighbors.params, solver.heat_rate])
+    solver.heat_rates(st)  # an isothermal block: the conduction adds nothing, the heat is Φ
     phi = solver.heat_rate.numpy().astype(np.float64)
     mass = model.mass.numpy().astype(np.float64)
     assert phi.min() >= 0.0

@@ -20,7 +20,6 @@ import warp as wp
 
 from .boundary import DirichletTemperature
 from .equations.continuity import continuity
-from .equations.dissipation import viscous_heating
 from .equations.evaporation import EvaporativeCooling
 from .equations.heat import advance_temperature, conduction, mark_conduction
 from .equations.marker import SURFACE_THRESHOLD, surface_delta_normalisation, surface_marker
@@ -135,6 +134,7 @@ class Solver:
         self.near_motion = self.active if flow is not None else wp.zeros(n, dtype=wp.int8, device=device)
         """The particles near motion (``active``) with the flow, none without (for the conduction)."""
         self.everything_heat = wp.ones(1, dtype=wp.int32, device=device)
+        self._no_velocity = wp.zeros(1, dtype=wp.vec3, device=device)  # for a conduction without viscous heating
         self.stop_time = wp.zeros(1, dtype=wp.float64, device=device)
         self.surface_tension = no_surface_tension()
         if flow is not None:
@@ -320,25 +320,22 @@ class Solver:
 
     def heat_rates(self, state: State) -> None:
         """q_i [W/kg]: conduction (on the list path recomputed only where a temperature changed or a
-        particle moved nearby since the last step), viscous dissipation (with the flow), then the
-        sources' heating and losses."""
+        particle moved nearby since the last step) with the viscous dissipation of the moving
+        particles in the same pass (with the flow), then the sources' heating and losses."""
         if not self._query:
             self.heat_active.zero_()
             self._launch(mark_conduction, [int(self.flow is not None), self.model.flags, state.phase,
                                            state.temperature, self.seen_temperature, *self._pairs(),
                                            self.everything_heat, self.heat_active])
             self.everything_heat.zero_()
+        heating = self.flow is not None and self.flow.viscous_dissipation and self.model.material.viscosity > 0.0
         self._launch_pairs(
             conduction,
             [self.kernel, self.material, state.position, state.temperature, state.density,
-             self.model.mass, *self._pairs(), self.heat_active, self.near_motion, self.heat_rate],
+             self.model.mass, *self._pairs(), self.heat_active, self.near_motion,
+             self.flow_params.viscous_scale if heating else 0.0, self.model.flags, state.phase,
+             self.viscous_velocity if heating else self._no_velocity, self.heat_rate],
         )
-        if self.flow is not None and self.flow.viscous_dissipation and self.model.material.viscosity > 0.0:
-            self._launch_pairs(
-                viscous_heating,
-                [self.kernel, self.flow_params, self.material, self.model.flags, state.phase, state.position,
-                 self.viscous_velocity, state.density, self.model.mass, *self._pairs(), self.heat_rate],
-            )
         if self.heat_sources:
             self.source_rate.zero_()
             self.loss_rate.zero_()

@@ -21,6 +21,7 @@ from ..materials import MaterialParams, conductivity, enthalpy64, phase_of, temp
 from ..model import FLAG_DIRICHLET, KernelParams
 from ..neighbors import Neighbors, PairKernel, mark_with_neighbors, minimum_image
 from ..smoothing import cubic_grad
+from .dissipation import dissipation_pair
 from .phase import moves
 
 __all__ = ["advance_temperature", "apply_dirichlet", "conduction", "mark_conduction"]
@@ -59,11 +60,17 @@ def _make_conduction(query: bool):
         nb: Neighbors,
         active: wp.array(dtype=wp.int8),
         near_motion: wp.array(dtype=wp.int8),
+        viscous_scale: float,
+        flags: wp.array(dtype=wp.int32),
+        phase: wp.array(dtype=wp.int8),
+        viscous_velocity: wp.array(dtype=wp.vec3),
         heat_rate: wp.array(dtype=wp.float32),
     ):
         """Write the conduction heating rate [W/kg] of every particle marked ``active`` or
         ``near_motion`` to ``heat_rate`` (overwrites; the others keep theirs, see
-        ``mark_conduction``)."""
+        ``mark_conduction``); with ``viscous_scale`` > 0 add the viscous heating Φ of the moving
+        ones (``equations.dissipation``, divided by the Brookshaw moment: ``viscous_scale`` = 1/M),
+        summed over the same pairs with the velocities ``viscous_velocity`` [m/s]."""
         i = wp.tid()
         if active[i] == wp.int8(0) and near_motion[i] == wp.int8(0):
             return
@@ -72,15 +79,28 @@ def _make_conduction(query: bool):
         chi_i = conductivity(mat, ti)
         rho_i = density[i]
         acc = float(0.0)
+        heating = viscous_scale > 0.0 and moves(flags[i], phase[i])
+        ui = wp.vec3(0.0, 0.0, 0.0)
+        if heating:
+            ui = viscous_velocity[i]
+        mu_sum = 2.0 * mat.viscosity
+        phi = float(0.0)
         if wp.static(query):
             for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
                 if j != i:
                     acc += _conduction_pair(kp, mat, x, temperature, density, mass, xi, ti, chi_i, rho_i, j)
+                    if heating:
+                        phi += dissipation_pair(kp, x, viscous_velocity, density, mass, xi, ui, rho_i, mu_sum, j)
         else:
             for k in range(nb.count[i]):
-                acc += _conduction_pair(kp, mat, x, temperature, density, mass, xi, ti, chi_i, rho_i,
-                                        nb.index[k, i])
-        heat_rate[i] = acc * kp.laplacian_scale
+                j = nb.index[k, i]
+                acc += _conduction_pair(kp, mat, x, temperature, density, mass, xi, ti, chi_i, rho_i, j)
+                if heating:
+                    phi += dissipation_pair(kp, x, viscous_velocity, density, mass, xi, ui, rho_i, mu_sum, j)
+        rate = acc * kp.laplacian_scale
+        if heating:
+            rate = rate - 0.5 * viscous_scale * phi
+        heat_rate[i] = rate
 
     return conduction
 
