@@ -45,16 +45,20 @@ def melt_pool(snapshot: dict, axis_xy, surface_z: float, threshold: float, dx: f
     return {"radius_m": radius, "depth_m": max(depth, 0.0), "melted_particles": int(hot.sum())}
 
 
-def track_profile(snapshot: dict, threshold: float, dx: float, x_range) -> dict[str, np.ndarray]:
+def track_profile(snapshot: dict, threshold: float, dx: float, x_range, y_range=None) -> dict[str, np.ndarray]:
     """Width and depth of a melt track in sections normal to x (the scan direction).
 
     Sections are ``dx`` wide and cover ``x_range`` [m]. In each, the width is the widest y extent of
     the melted particles plus dx [m] (0 where none melted), and the depth the distance from the
     substrate top z = 0 down to the lowest melted particle plus dx/2 [m] (0 if none melted below 0).
-    Returns arrays ``x`` (section centres), ``width`` and ``depth``, shape [sections].
+    Given ``y_range`` [m] (the bed's footprint), melted particles outside it (spatter thrown off the
+    bed) are not part of the track. Returns arrays ``x`` (section centres), ``width`` and ``depth``,
+    shape [sections].
     """
     x = np.asarray(snapshot["position"], dtype=np.float64)
     hot = melted(snapshot, threshold)
+    if y_range is not None:
+        hot &= (x[:, 1] >= y_range[0]) & (x[:, 1] <= y_range[1])
     edges = np.arange(x_range[0], x_range[1] + 0.5 * dx, dx)
     centres = 0.5 * (edges[1:] + edges[:-1])
     width = np.zeros(len(centres))

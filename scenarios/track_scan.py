@@ -79,7 +79,9 @@ class TrackScanScenario(Scenario):
         x_beam = lz.path.at(min(snapshot["time"], lz.path.end_time * (1 - 1e-12)))[0][0]
         lo = lz.path.starts[0][0] + 2.0 * lz.spot_radius
         hi = x_beam - 2.0 * lz.spot_radius
-        whole = track_profile(snapshot, sim.context["threshold_K"], dx, (0.0, float(sim.model.bounds[1][0]) + dx))
+        lower, upper = sim.model.bounds
+        whole = track_profile(snapshot, sim.context["threshold_K"], dx, (0.0, float(upper[0]) + dx),
+                              (float(lower[1]) - 0.5 * dx, float(upper[1]) + 0.5 * dx))
         steady = (whole["x"] >= lo) & (whole["x"] <= hi)
         return {
             "time_s": snapshot["time"],
