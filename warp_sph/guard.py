@@ -102,6 +102,16 @@ def _raise(check: int, i: int, s: wp.int64, first_step: wp.array(dtype=wp.int64)
         wp.atomic_min(first_index, check, i)
 
 
+@wp.func
+def outside_box(x: wp.vec3, lower: wp.vec3, upper: wp.vec3, axes: wp.vec3):
+    """True if ``x`` [m] is below ``lower`` or above ``upper`` along an axis where ``axes`` > 0."""
+    outside = False
+    for k in range(3):
+        if axes[k] > 0.0 and (x[k] < lower[k] or x[k] > upper[k]):
+            outside = True
+    return outside
+
+
 @wp.kernel
 def guard_flags(
     p: GuardParams,
@@ -136,11 +146,7 @@ def guard_flags(
         _raise(2, i, s, first_step, first_index)
     if not wp.isfinite(t):
         _raise(3, i, s, first_step, first_index)
-    outside = 0
-    for k in range(3):
-        if p.axes[k] > 0.0 and (x[k] < p.lower[k] or x[k] > p.upper[k]):
-            outside = 1
-    if outside != 0:
+    if outside_box(x, p.lower, p.upper, p.axes):
         _raise(4, i, s, first_step, first_index)
     if rho < p.density_min or (p.density_max > 0.0 and rho > p.density_max):
         _raise(5, i, s, first_step, first_index)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import warp as wp
 
 from .equations.phase import moves
+from .guard import outside_box
 from .model import FLAG_FIXED, FLAG_REMOVED
 
 __all__ = ["Outflow", "remove_outside"]
@@ -38,12 +39,7 @@ def remove_outside(
     f = flags[i]
     if not moves(f, phase[i]):
         return
-    x = position[i]
-    outside = int(0)
-    for k in range(3):
-        if axes[k] > 0.0 and (x[k] < lower[k] or x[k] > upper[k]):
-            outside = 1
-    if outside != 0:
+    if outside_box(position[i], lower, upper, axes):
         flags[i] = f | FLAG_FIXED | FLAG_REMOVED
         velocity[i] = wp.vec3(0.0, 0.0, 0.0)
         wp.atomic_add(removed, 0, 1)

@@ -29,6 +29,7 @@ import numpy as np
 import warp as wp
 
 from .marker import surface_delta_normalisation
+from .surface_losses import surface_flux_rate
 
 __all__ = ["Evaporation", "EvaporationParams", "EvaporativeCooling", "evaporation_heat_flux",
            "saturation_pressure"]
@@ -74,8 +75,8 @@ def _evaporative_cooling(
     i = wp.tid()
     if surface[i] == wp.int8(0):
         return
-    delta = wp.length(color_gradient[i]) * p.inv_norm
-    loss_rate[i] = loss_rate[i] + evaporation_heat_flux(p, temperature[i]) * delta / density[i]
+    flux = evaporation_heat_flux(p, temperature[i])
+    loss_rate[i] = loss_rate[i] + surface_flux_rate(flux, color_gradient[i], p.inv_norm, density[i])
 
 
 @dataclasses.dataclass(frozen=True)

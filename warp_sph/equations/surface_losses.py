@@ -19,6 +19,13 @@ __all__ = ["STEFAN_BOLTZMANN", "SurfaceLosses"]
 STEFAN_BOLTZMANN = 5.670374419e-8  # W/(m² K⁴)
 
 
+@wp.func
+def surface_flux_rate(flux: float, color_gradient: wp.vec3, inv_norm: float, density: float):
+    """A flux q [W/m²] through the free surface as a rate per unit mass of a surface particle,
+    q δ/ρ [W/kg], with the surface delta δ = |∇C| ``inv_norm`` [1/m]."""
+    return flux * (wp.length(color_gradient) * inv_norm) / density
+
+
 @wp.kernel
 def _surface_losses(
     convection: float,
@@ -40,8 +47,7 @@ def _surface_losses(
         return
     t = temperature[i]
     flux = convection * (t - ambient) + emissivity * 5.670374419e-8 * (t * t * t * t - ambient * ambient * ambient * ambient)
-    delta = wp.length(color_gradient[i]) * inv_norm
-    loss_rate[i] = loss_rate[i] + flux * delta / density[i]
+    loss_rate[i] = loss_rate[i] + surface_flux_rate(flux, color_gradient[i], inv_norm, density[i])
 
 
 @dataclasses.dataclass
