@@ -126,7 +126,7 @@ RULES: dict[str, Rule] = {
     "laser.absorption": Rule(**_POS, le=1.0e10, unit="1/m"),
     "laser.profile": Rule(choices=("seed", "gaussian")),
     "laser.distribution": Rule(**_POS, le=100.0),
-    "laser.entry": Rule(choices=("fixed", "surface")),
+    "laser.entry": Rule(choices=("fixed", "surface", "optical")),
     "laser.speed": Rule(**_POS, le=100.0, unit="m/s"),
     "laser.on": Rule(**_NONNEG, le=1.0e6, unit="s"),
     "laser.off": Rule(**_POS, le=1.0e6, unit="s"),

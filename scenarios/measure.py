@@ -20,7 +20,7 @@ def melted(snapshot: dict, threshold: float) -> np.ndarray:
     return hot
 
 
-def melt_pool(snapshot: dict, axis_xy, surface_z: float, threshold: float, dx: float) -> dict:
+def melt_pool(snapshot: dict, axis_xy, surface_z: float, threshold: float, dx: float, reference=None) -> dict:
     """Radius at the surface and depth of a spot's melt pool [m].
 
     Args:
@@ -29,16 +29,22 @@ def melt_pool(snapshot: dict, axis_xy, surface_z: float, threshold: float, dx: f
         surface_z: height of the original surface [m] (top of the top particle layer).
         threshold: melting threshold on the peak temperature [K] (T_L, or T_S for the mushy zone).
         dx: particle spacing [m].
+        reference: where each particle is measured, (N,3) [m] in the snapshot's order; None: its
+            position. Given the particles' initial positions, the pool is the fusion zone, the
+            material that melted, wherever the flow took it: the boundary a section of the weld
+            shows (solid particles do not move, so its edge is where it was).
 
-    Radius: the largest horizontal distance from the axis of a melted particle of the top layer
-    (centre within one spacing of the surface) plus dx/2; depth: surface_z minus the lowest melted
-    centre plus dx/2. Both 0 when nothing melted.
+    Radius: the largest horizontal distance from the axis of a melted particle in the top layer
+    (centre within one spacing below the surface) plus dx/2, in the plane of the original surface.
+    Melt above that plane (a rim, melt the flow carried onto the cold surface, spatter that landed
+    there) is not part of it: a particle resting on the lattice sits about 0.2 dx above the plane.
+    Depth: surface_z minus the lowest melted centre plus dx/2. Both 0 when nothing melted.
     """
-    x = np.asarray(snapshot["position"], dtype=np.float64)
+    x = np.asarray(snapshot["position"] if reference is None else reference, dtype=np.float64)
     hot = melted(snapshot, threshold)
     if not hot.any():
         return {"radius_m": 0.0, "depth_m": 0.0, "melted_particles": 0}
-    top = hot & (x[:, 2] > surface_z - 1.5 * dx)
+    top = hot & (x[:, 2] > surface_z - 1.5 * dx) & (x[:, 2] <= surface_z)
     radial = np.hypot(x[:, 0] - axis_xy[0], x[:, 1] - axis_xy[1])
     radius = float(radial[top].max() + 0.5 * dx) if top.any() else 0.0
     depth = float(surface_z - x[hot, 2].min() + 0.5 * dx)

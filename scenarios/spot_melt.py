@@ -51,10 +51,13 @@ class SpotMeltScenario(Scenario):
         times = output_times(num)
         threshold = material.liquidus if config["measure"]["melt_threshold"] == "liquidus" else material.solidus
         return Simulation(model, state, solver, times,
-                          context={"laser": laser, "depth": blk["depth"], "threshold_K": threshold})
+                          context={"laser": laser, "depth": blk["depth"], "threshold_K": threshold,
+                                   "initial_position": positions})
 
     def measure(self, sim: Simulation, snapshot: dict) -> dict:
-        pool = melt_pool(snapshot, (0.0, 0.0), 0.0, sim.context["threshold_K"], sim.model.dx)
+        # the fusion zone: the pool measured where its particles started (ids index the build's lattice)
+        start = sim.context["initial_position"][np.asarray(snapshot["id"])]
+        pool = melt_pool(snapshot, (0.0, 0.0), 0.0, sim.context["threshold_K"], sim.model.dx, reference=start)
         laser = sim.context["laser"]
         return {
             "time_s": snapshot["time"],

@@ -71,6 +71,51 @@ def test_surface_entry_follows_the_top_of_each_column(device):
     assert top_high == pytest.approx(top_low, rel=2e-2)  # the Gaussian is flat over this spot (1 mm)
 
 
+def _heating(model, state, laser, device):
+    solver = Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[LaserSource(laser, model.dx, model.bounds, device)])
+    solver.advance(state, 1e-9)
+    return state.energy_in.numpy() / 1e-9  # W per particle
+
+
+def test_optical_entry_counts_the_matter_above(device):
+    # a block with one particle floating 6 dx above its centre column: SURFACE takes the beam's entry
+    # at that particle, so the block's top below it gets exp(-α (7 dx)) of the beam; OPTICAL counts
+    # only the matter, exp(-α dx) (the floater's own thickness). Elsewhere both give the same rates.
+    dx, alpha = 1e-5, 2e4
+    block = lattice(3, (9, 9, 6), dx, origin=(-4.5 * dx, -4.5 * dx, -6 * dx))
+    positions = np.concatenate([block, [[0.0, 0.0, 6.5 * dx]]])
+    n = len(positions)
+    rates = {}
+    for entry in (EntryHeight.SURFACE, EntryHeight.OPTICAL):
+        model = Model.build(dim=3, dx=dx, h_over_dx=1.5, material=STEEL, positions=positions,
+                            mass=np.full(n, STEEL.rest_density * dx**3), flags=np.full(n, FLAG_FIXED), device=device)
+        state = State.from_numpy(device, position=positions, density=np.full(n, STEEL.rest_density),
+                                 temperature=np.full(n, 300.0))
+        laser = Laser(ScanPath.stationary(0.0, 0.0, 100.0, 0.0, 1.0), spot_radius=1e-3, reflectivity=0.0,
+                      absorption=alpha, entry=entry)
+        rates[entry] = _heating(model, state, laser, device)
+    below = np.flatnonzero(np.isclose(positions[:, 0], 0.0) & np.isclose(positions[:, 1], 0.0)
+                           & np.isclose(positions[:, 2], -0.5 * dx))[0]
+    elsewhere = np.ones(n, dtype=bool)
+    elsewhere[np.isclose(positions[:, 0], 0.0) & np.isclose(positions[:, 1], 0.0)] = False
+    np.testing.assert_allclose(rates[EntryHeight.OPTICAL][elsewhere], rates[EntryHeight.SURFACE][elsewhere], rtol=1e-5)
+    floater = n - 1
+    for entry in rates:  # the floater itself is the column's top in both
+        assert rates[entry][below] / rates[entry][floater] == pytest.approx(
+            math.exp(-alpha * (7 * dx if entry == EntryHeight.SURFACE else dx)), rel=1e-4)
+
+
+def test_optical_entry_deposits_the_closed_form(device):
+    # on a compact block OPTICAL is the midpoint rule of the same integral as the FIXED entry at its top
+    dx, spot = 1e-5, 4e-5
+    counts = (24, 24, 20)
+    laser = Laser(ScanPath.stationary(0.0, 0.0, 200.0, 0.0, 1.0), spot_radius=spot, reflectivity=0.3,
+                  absorption=0.2 / dx, profile=LaserProfile.GAUSSIAN_NORMALIZED, entry=EntryHeight.OPTICAL)
+    model, state = plate(device, counts, dx)
+    power = _heating(model, state, laser, device).sum()
+    assert power == pytest.approx(laser.absorbed_fraction(counts[2] * dx) * 200.0, rel=5e-3)
+
+
 def test_scan_path_positions_and_energy():
     path = ScanPath.polyline([(0, 0), (1e-3, 0), (1e-3, 1e-4)], speed=1.0, powers=[150.0, 0.0])
     centre, power = path.at(0.5e-3)

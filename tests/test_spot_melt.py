@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 from scenarios import RunRequest, execute_run, prepare_run
+from scenarios.measure import melt_pool
+from warp_sph import lattice
 from warp_sph.io import read_snapshots
 
 
@@ -60,3 +62,42 @@ def test_bad_laser_input_exits_2(tmp_path, capsys, scenario, settings, named):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and named in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_pool_radius_is_the_fusion_zone_in_the_original_surface():
+    # a lattice block (top at z = 0) with a melted hemisphere of radius 10 dx, plus melt lying on the
+    # cold surface farther out (0.2 dx above the plane, as a particle resting on the lattice) and a
+    # droplet in flight: neither widens the pool; the depth is the hemisphere's
+
+    dx = 1e-5
+    block = lattice(3, (40, 40, 20), dx, origin=(-20 * dx, -20 * dx, -20 * dx))
+    resting = np.array([[15.5 * dx, 0.5 * dx, 0.2 * dx], [-12.5 * dx, 0.5 * dx, 0.2 * dx]])
+    flying = np.array([[3.5 * dx, 17.5 * dx, 8.0 * dx]])
+    x = np.concatenate([block, resting, flying])
+    peak = np.full(len(x), 300.0)
+    peak[: len(block)][np.linalg.norm(block, axis=1) < 10 * dx] = 2000.0
+    peak[len(block):] = 2000.0
+    pool = melt_pool({"position": x, "peak_temperature": peak}, (0.0, 0.0), 0.0, 1727.0, dx)
+    top = np.abs(block[:, 2] + 0.5 * dx) < 1e-9
+    expected = np.hypot(block[:, 0], block[:, 1])[top & (peak[: len(block)] > 1727.0)].max() + 0.5 * dx
+    assert pool["radius_m"] == pytest.approx(expected)
+    assert 9.5 * dx < pool["radius_m"] < 11 * dx
+    assert pool["depth_m"] == pytest.approx(10 * dx, abs=0.5 * dx)
+    assert pool["melted_particles"] == int((peak > 1727.0).sum())
+
+
+def test_pool_measured_at_the_initial_positions_ignores_where_the_melt_went():
+    # the melted hemisphere's particles scattered anywhere (spatter, a rim): measured at their initial
+    # positions, the pool is the hemisphere
+
+    dx = 1e-5
+    start = lattice(3, (40, 40, 20), dx, origin=(-20 * dx, -20 * dx, -20 * dx))
+    peak = np.where(np.linalg.norm(start, axis=1) < 10 * dx, 2000.0, 300.0)
+    moved = start.copy()
+    hot = peak > 1727.0
+    moved[hot] += np.random.default_rng(0).uniform(-30 * dx, 30 * dx, size=(hot.sum(), 3))
+    snap = {"position": moved, "peak_temperature": peak}
+    at_start = melt_pool(snap, (0.0, 0.0), 0.0, 1727.0, dx, reference=start)
+    as_is = melt_pool({"position": start, "peak_temperature": peak}, (0.0, 0.0), 0.0, 1727.0, dx)
+    assert at_start == as_is
+    assert melt_pool(snap, (0.0, 0.0), 0.0, 1727.0, dx)["radius_m"] > 15 * dx

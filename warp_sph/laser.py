@@ -15,6 +15,13 @@ where the beam enters [m], K the reflectivity, α the absorption coefficient [1/
 The entry height z_L is either fixed (``EntryHeight.FIXED``, the seed) or the local free surface
 (``EntryHeight.SURFACE``): the top of the highest particle of the particle's x-y column
 (columns dx wide), so that a powder bed is heated where the beam meets it.
+
+``EntryHeight.OPTICAL`` replaces the path z_L - z by the length of matter above the particle in its
+column, τ = dx (n_above + n_own/2), the particles counted in z bins dx high: Beer-Lambert's law for
+a body with gaps, exp(-α τ) (Siegel & Howell, Thermal Radiation Heat Transfer, ch. 1). It equals
+SURFACE for a compact column; a droplet flying above a melt pool shades the pool by its own
+thickness, not by its height, and a surface pushed down by the flow is heated where it is. Use it
+with an α of the dense material (a powder's effective α already counts its voids: SURFACE).
 """
 
 from __future__ import annotations
@@ -39,6 +46,7 @@ class LaserProfile(enum.IntEnum):
 class EntryHeight(enum.IntEnum):
     FIXED = 0
     SURFACE = 1
+    OPTICAL = 2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -189,6 +197,8 @@ class LaserParams:
     column_width: float
     column_nx: int
     column_ny: int
+    column_nz: int
+    column_bottom: float
 
 
 @wp.func
@@ -227,6 +237,32 @@ def _column_tops(p: LaserParams, flags: wp.array(dtype=wp.int32), x: wp.array(dt
         wp.atomic_max(tops, column_of(p, x[i]), x[i][2])
 
 
+@wp.func
+def bin_of(p: LaserParams, x: wp.vec3):
+    """Index of the dx-high z bin of x's column (clamped to the bins)."""
+    k = wp.clamp(int(wp.floor((x[2] - p.column_bottom) / p.column_width)), 0, p.column_nz - 1)
+    return column_of(p, x) * p.column_nz + k
+
+
+@wp.kernel
+def _column_fill(p: LaserParams, flags: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
+                 fill: wp.array(dtype=wp.int32)):
+    i = wp.tid()
+    if (flags[i] & FLAG_REMOVED) == 0:
+        wp.atomic_add(fill, bin_of(p, x[i]), 1)
+
+
+@wp.kernel
+def _column_scan(p: LaserParams, fill: wp.array(dtype=wp.int32), above: wp.array(dtype=wp.float32)):
+    """above[bin] = length of matter [m] in the bins higher up the same column (dx a particle)."""
+    c = wp.tid()
+    run = float(0.0)
+    for j in range(p.column_nz):
+        b = c * p.column_nz + p.column_nz - 1 - j
+        above[b] = run
+        run = run + float(fill[b]) * p.column_width
+
+
 @wp.kernel
 def _laser_heating(
     p: LaserParams,
@@ -237,6 +273,8 @@ def _laser_heating(
     powers: wp.array(dtype=wp.float32),
     half_dx: float,
     tops: wp.array(dtype=wp.float32),
+    fill: wp.array(dtype=wp.int32),
+    above: wp.array(dtype=wp.float32),
     flags: wp.array(dtype=wp.int32),
     x: wp.array(dtype=wp.vec3),
     density: wp.array(dtype=wp.float32),
@@ -251,14 +289,17 @@ def _laser_heating(
     if power <= 0.0:
         return
     xi = x[i]
-    z_entry = p.entry_height
+    path = wp.abs(p.entry_height - xi[2])
     if p.entry == 1:
-        z_entry = tops[column_of(p, xi)] + half_dx
+        path = tops[column_of(p, xi)] + half_dx - xi[2]
+    elif p.entry == 2:
+        b = bin_of(p, xi)
+        path = above[b] + float(fill[b]) * half_dx
     dxb = xi[0] - beam[0]
     dyb = xi[1] - beam[1]
     r2 = p.spot_radius * p.spot_radius
     peak = (1.0 - p.reflectivity) * p.prefactor * p.absorption * power / (3.14159265358979 * r2)
-    q = peak * wp.exp(-p.exponent * (dxb * dxb + dyb * dyb) / r2) * wp.exp(-p.absorption * wp.abs(z_entry - xi[2]))
+    q = peak * wp.exp(-p.exponent * (dxb * dxb + dyb * dyb) / r2) * wp.exp(-p.absorption * path)
     source_rate[i] = source_rate[i] + q / density[i]
 
 
@@ -295,8 +336,15 @@ class LaserSource:
         p.column_origin = wp.vec2(float(lower[0] - 0.5 * dx), float(lower[1] - 0.5 * dx))
         p.column_nx = max(int(math.ceil((upper[0] - lower[0]) / dx)) + 1, 1)
         p.column_ny = max(int(math.ceil((upper[1] - lower[1]) / dx)) + 1, 1)
+        # z bins from the cloud's bottom to twice its height (matter higher up joins the top bin)
+        p.column_bottom = float(lower[2] - 0.5 * dx)
+        p.column_nz = 2 * max(int(math.ceil((upper[2] - lower[2]) / dx)) + 1, 1)
         self.params = p
-        self.tops = wp.zeros(p.column_nx * p.column_ny, dtype=wp.float32, device=device)
+        columns = p.column_nx * p.column_ny
+        self.tops = wp.zeros(columns, dtype=wp.float32, device=device)
+        bins = columns * p.column_nz if laser.entry == EntryHeight.OPTICAL else 1
+        self.fill = wp.zeros(bins, dtype=wp.int32, device=device)
+        self.above = wp.zeros(bins, dtype=wp.float32, device=device)
 
     def add_heating(self, state, source_rate, loss_rate) -> None:
         n = state.position.shape[0]
@@ -306,10 +354,16 @@ class LaserSource:
             self.tops.fill_(-1.0e30)
             wp.launch(_column_tops, dim=n, inputs=[self.params, self.flags, state.position, self.tops],
                       device=self.device)
+        elif self.laser.entry == EntryHeight.OPTICAL:
+            self.fill.zero_()
+            wp.launch(_column_fill, dim=n, inputs=[self.params, self.flags, state.position, self.fill],
+                      device=self.device)
+            wp.launch(_column_scan, dim=self.params.column_nx * self.params.column_ny,
+                      inputs=[self.params, self.fill, self.above], device=self.device)
         wp.launch(
             _laser_heating,
             dim=n,
             inputs=[self.params, state.time, self.times, self.starts, self.ends, self.powers, 0.5 * self.dx,
-                    self.tops, self.flags, state.position, state.density, source_rate],
+                    self.tops, self.fill, self.above, self.flags, state.position, state.density, source_rate],
             device=self.device,
         )
