@@ -15,9 +15,8 @@ STEEL = Material(rest_density=7200.0, cp_solid=711.6, cp_liquid=837.2, latent_he
                  liquidus=1727.0, chi_solid=19.3, chi_liquid=135.1)
 
 
-def plate(device, counts, dx, temperature=300.0, period=(0.0, 0.0, 0.0), origin=None):
-    origin = origin if origin is not None else (-0.5 * counts[0] * dx, -0.5 * counts[1] * dx, -counts[2] * dx)
-    positions = lattice(3, counts, dx, origin=origin)
+def solid(device, positions, dx, temperature=300.0, period=(0.0, 0.0, 0.0)):
+    """A fixed steel body of particles at ``positions`` (N, 3) [m], spacing dx, at rest at ``temperature``."""
     n = len(positions)
     model = Model.build(dim=3, dx=dx, h_over_dx=1.5, material=STEEL, positions=positions,
                         mass=np.full(n, STEEL.rest_density * dx**3), flags=np.full(n, FLAG_FIXED), period=period,
@@ -25,6 +24,18 @@ def plate(device, counts, dx, temperature=300.0, period=(0.0, 0.0, 0.0), origin=
     state = State.from_numpy(device, position=positions, density=np.full(n, STEEL.rest_density),
                              temperature=np.full(n, temperature))
     return model, state
+
+
+def plate(device, counts, dx, temperature=300.0, period=(0.0, 0.0, 0.0), origin=None):
+    origin = origin if origin is not None else (-0.5 * counts[0] * dx, -0.5 * counts[1] * dx, -counts[2] * dx)
+    return solid(device, lattice(3, counts, dx, origin=origin), dx, temperature, period)
+
+
+def _heating(model, state, laser, device):
+    """The laser's power [W] into each particle over one step of 1 ns."""
+    solver = Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[LaserSource(laser, model.dx, model.bounds, device)])
+    solver.advance(state, 1e-9)
+    return state.energy_in.numpy() / 1e-9  # W per particle
 
 
 @pytest.mark.parametrize("profile, distribution", [(LaserProfile.BEER_LAMBERT_SEED, 2.0),
@@ -39,10 +50,7 @@ def test_deposited_power_matches_closed_form(device, profile, distribution):
     laser = Laser(ScanPath.stationary(0.0, 0.0, 200.0, 0.0, 1.0), spot_radius=spot, reflectivity=0.3,
                   absorption=0.2 / dx, profile=profile, entry_height=0.0, distribution=distribution)
     model, state = plate(device, counts, dx)
-    source = LaserSource(laser, dx, model.bounds, device)
-    solver = Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[source])
-    solver.advance(state, 1e-9)
-    power = state.energy_in.numpy().sum() / 1e-9
+    power = _heating(model, state, laser, device).sum()
     expected = laser.absorbed_fraction(depth) * 200.0
     assert power == pytest.approx(expected, rel=5e-3)
     factor = 0.5 if profile == LaserProfile.BEER_LAMBERT_SEED else 1.0
@@ -55,26 +63,13 @@ def test_surface_entry_follows_the_top_of_each_column(device):
     dx = 1e-5
     low = lattice(3, (10, 20, 5), dx, origin=(-10 * dx, -10 * dx, -5 * dx))
     high = lattice(3, (10, 20, 10), dx, origin=(0.0, -10 * dx, -5 * dx))
-    positions = np.concatenate([low, high])
-    n = len(positions)
-    model = Model.build(dim=3, dx=dx, h_over_dx=1.5, material=STEEL, positions=positions,
-                        mass=np.full(n, STEEL.rest_density * dx**3), flags=np.full(n, FLAG_FIXED), device=device)
-    state = State.from_numpy(device, position=positions, density=np.full(n, STEEL.rest_density),
-                             temperature=np.full(n, 300.0))
+    model, state = solid(device, np.concatenate([low, high]), dx)
     laser = Laser(ScanPath.stationary(0.0, 0.0, 100.0, 0.0, 1.0), spot_radius=1e-3, reflectivity=0.0,
                   absorption=1e4, entry=EntryHeight.SURFACE)
-    solver = Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[LaserSource(laser, dx, model.bounds, device)])
-    solver.advance(state, 1e-9)
-    rate = state.energy_in.numpy()
+    rate = _heating(model, state, laser, device)
     top_low = rate[: len(low)][np.isclose(low[:, 2], -0.5 * dx)].mean()
     top_high = rate[len(low):][np.isclose(high[:, 2], 4.5 * dx)].mean()
     assert top_high == pytest.approx(top_low, rel=2e-2)  # the Gaussian is flat over this spot (1 mm)
-
-
-def _heating(model, state, laser, device):
-    solver = Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[LaserSource(laser, model.dx, model.bounds, device)])
-    solver.advance(state, 1e-9)
-    return state.energy_in.numpy() / 1e-9  # W per particle
 
 
 def test_optical_entry_counts_the_matter_above(device):
@@ -87,10 +82,7 @@ def test_optical_entry_counts_the_matter_above(device):
     n = len(positions)
     rates = {}
     for entry in (EntryHeight.SURFACE, EntryHeight.OPTICAL):
-        model = Model.build(dim=3, dx=dx, h_over_dx=1.5, material=STEEL, positions=positions,
-                            mass=np.full(n, STEEL.rest_density * dx**3), flags=np.full(n, FLAG_FIXED), device=device)
-        state = State.from_numpy(device, position=positions, density=np.full(n, STEEL.rest_density),
-                                 temperature=np.full(n, 300.0))
+        model, state = solid(device, positions, dx)
         laser = Laser(ScanPath.stationary(0.0, 0.0, 100.0, 0.0, 1.0), spot_radius=1e-3, reflectivity=0.0,
                       absorption=alpha, entry=entry)
         rates[entry] = _heating(model, state, laser, device)
