@@ -65,6 +65,7 @@ def laser_solver(config: dict, model: Model, laser: Laser) -> Solver:
     num, lo = config["numerics"], config["losses"]
     sources = [
         LaserSource(laser, model.dx, model.bounds, model.device, flags=model.flags),
-        SurfaceLosses(lo["convection"], lo["emissivity"], lo["ambient"], model.dim, num["h_over_dx"], lo["melt_only"]),
+        SurfaceLosses(lo["convection"], lo["emissivity"], lo["ambient"], model.dim, num["h_over_dx"], model.dx,
+                      lo["melt_only"]),
     ]
     return Solver(model, solver_options(num), heat_sources=sources, flow=flow_options(config))

@@ -131,17 +131,40 @@ def test_flat_plate_convection_loses_alpha_a_delta_t(device):
     counts = (12, 12, 8)
     lx = counts[0] * dx
     model, state = plate(device, counts, dx, temperature=1000.0, period=(lx, lx, 0.0))
-    losses = SurfaceLosses(convection=5e4, emissivity=0.0, ambient=300.0, dim=3, h_over_dx=1.5)
+    losses = SurfaceLosses(convection=5e4, emissivity=0.0, ambient=300.0, dim=3, h_over_dx=1.5, dx=dx)
     solver = Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[losses])
     solver.advance(state, 1e-9)
     lost = state.energy_out.numpy().sum() / 1e-9
     assert lost == pytest.approx(5e4 * 2 * lx * lx * 700.0, rel=0.02)
     # radiation alone: σ ε (T⁴ - T_∞⁴) per unit area
     model, state = plate(device, counts, dx, temperature=1000.0, period=(lx, lx, 0.0))
-    losses = SurfaceLosses(convection=0.0, emissivity=0.4, ambient=300.0, dim=3, h_over_dx=1.5)
+    losses = SurfaceLosses(convection=0.0, emissivity=0.4, ambient=300.0, dim=3, h_over_dx=1.5, dx=dx)
     Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[losses]).advance(state, 1e-9)
     lost = state.energy_out.numpy().sum() / 1e-9
     assert lost == pytest.approx(STEFAN_BOLTZMANN * 0.4 * (1000.0**4 - 300.0**4) * 2 * lx * lx, rel=0.02)
+
+
+def test_convection_area_of_droplets(device):
+    # uniform T, convection only: each body loses α_C A ΔT, A its area. A lone particle (|∇C| = 0)
+    # has its sphere's (36π)^(1/3) dx² through the droplet term; a pair 87 % of two such spheres; a
+    # lattice ball of R = 10 dx, where the droplet term is 0, its sphere's area within 5 % (the
+    # stepped lattice surface measures 2 % over it). Bodies 20 dx apart, beyond each other's kernels.
+    dx, alpha, dT = 1e-5, 5e4, 700.0
+    g = np.arange(-10, 11) * dx
+    ball = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    ball = ball[np.linalg.norm(ball, axis=1) <= 10 * dx * (1 + 1e-9)]
+    lone = np.array([[40 * dx, 0.0, 0.0]])
+    pair = np.array([[0.0, 40 * dx, 0.0], [dx, 40 * dx, 0.0]])
+    model, state = solid(device, np.concatenate([ball, lone, pair]), dx, temperature=300.0 + dT)
+    losses = SurfaceLosses(convection=alpha, emissivity=0.0, ambient=300.0, dim=3, h_over_dx=1.5, dx=dx)
+    Solver(model, SolverOptions(fixed_dt=1e-9), heat_sources=[losses]).advance(state, 1e-9)
+    area = state.energy_out.numpy().astype(np.float64) / 1e-9 / (alpha * dT)  # m² per particle
+    sphere = (36.0 * math.pi) ** (1.0 / 3.0) * dx**2
+    nb = len(ball)
+    assert area[nb] == pytest.approx(sphere, rel=1e-4)
+    assert area[nb + 1:].sum() == pytest.approx(0.87 * 2 * sphere, rel=0.02)
+    radius = (3.0 * nb / (4.0 * math.pi)) ** (1.0 / 3.0) * dx
+    assert area[:nb].sum() == pytest.approx(4.0 * math.pi * radius**2, rel=0.05)
 
 
 def enthalpy(model, state):

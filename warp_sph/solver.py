@@ -153,7 +153,7 @@ class Solver:
                 raise ValueError(f"flow.surface_tension: needs a 2D or 3D model, got dim = {m.dim}")
             self.surface_tension = flow.surface_tension.to_warp(flow.surface_tension_max_temperature)
         if flow.evaporation is not None:
-            self.heat_sources.append(EvaporativeCooling(flow.evaporation, m.dim, m.h / m.dx))
+            self.heat_sources.append(EvaporativeCooling(flow.evaporation, m.dim, m.h / m.dx, m.dx))
         p = FlowParams()
         p.sound_speed2 = float(flow.sound_speed) ** 2
         p.gravity = wp.vec3(*(flow.gravity if flow.gravity is not None else m.gravity))

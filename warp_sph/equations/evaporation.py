@@ -11,9 +11,9 @@ vapour that recondenses in the Knudsen layer of a strongly evaporating surface (
 17, 519; Anisimov 1968, Sov. Phys. JETP 27, 182); the same law is the evaporation model of Klassen,
 Scharowsky and Körner (2014), J. Phys. D 47, 275303, and of Khairallah et al. (2016), Acta Mater.
 108, 36, for 316L. As for convection and radiation (``equations.surface_losses``), the flux becomes
-a rate per unit mass on surface particles (C <= 0.95) with the normalised surface delta
-δ_i = |∇C_i|/S [1/m]: loss_i = q_ev(T_i) δ_i/ρ_i [W/kg], so a flat lattice surface loses exactly
-q_ev per unit area. The recoil pressure of the vapour (0.54 p_sat, Anisimov) is not applied.
+a rate per unit mass on surface particles (C <= 0.95) with the surface delta δ_i [1/m] of
+``surface_losses.surface_delta``: loss_i = q_ev(T_i) δ_i/ρ_i [W/kg], so a flat lattice surface loses
+exactly q_ev per unit area and a lone droplet q_ev times its sphere's area. The recoil pressure of the vapour (0.54 p_sat, Anisimov) is not applied.
 
 Defaults, for 316L: T_b = 3090 K, and iron's L_v = 340 kJ/mol = 6.09e6 J/kg and M = 55.85 g/mol
 (CRC Handbook of Chemistry and Physics; 316L is two thirds iron). At these values q_ev is 3.0e8 W/m² at T_b,
@@ -28,8 +28,7 @@ import math
 import numpy as np
 import warp as wp
 
-from .marker import surface_delta_normalisation
-from .surface_losses import surface_flux_rate
+from .surface_losses import SurfaceArea, surface_area, surface_flux_rate
 
 __all__ = ["Evaporation", "EvaporationParams", "EvaporativeCooling", "evaporation_heat_flux",
            "saturation_pressure"]
@@ -39,15 +38,14 @@ GAS_CONSTANT = 8.314462618  # J/(mol K)
 
 @wp.struct
 class EvaporationParams:
-    """Device constants: T_b [K], p_a [Pa], L_v M/R [K], L_v [J/kg], (1 - β_r) sqrt(M/(2π R))
-    [s K^(1/2)/m] and 1/S of the surface delta (dimensionless)."""
+    """Device constants: T_b [K], p_a [Pa], L_v M/R [K], L_v [J/kg] and (1 - β_r) sqrt(M/(2π R))
+    [s K^(1/2)/m]."""
 
     boiling_temperature: float
     ambient_pressure: float
     clausius: float
     vaporisation_heat: float
     knudsen: float
-    inv_norm: float
 
 
 @wp.func
@@ -65,8 +63,10 @@ def evaporation_heat_flux(p: EvaporationParams, T: float):
 @wp.kernel
 def _evaporative_cooling(
     p: EvaporationParams,
+    area: SurfaceArea,
     surface: wp.array(dtype=wp.int8),
     temperature: wp.array(dtype=wp.float32),
+    color: wp.array(dtype=wp.float32),
     color_gradient: wp.array(dtype=wp.vec3),
     density: wp.array(dtype=wp.float32),
     loss_rate: wp.array(dtype=wp.float32),
@@ -76,7 +76,7 @@ def _evaporative_cooling(
     if surface[i] == wp.int8(0):
         return
     flux = evaporation_heat_flux(p, temperature[i])
-    loss_rate[i] = loss_rate[i] + surface_flux_rate(flux, color_gradient[i], p.inv_norm, density[i])
+    loss_rate[i] = loss_rate[i] + surface_flux_rate(flux, area, color[i], color_gradient[i], density[i])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,15 +105,14 @@ class Evaporation:
         if not 0.0 <= self.recondensation < 1.0:
             raise ValueError(f"flow.recondensation: must be in [0, 1), got {self.recondensation}")
 
-    def to_warp(self, surface_norm: float) -> EvaporationParams:
-        """The device constants, with S = ``surface_norm`` the surface delta's normalisation."""
+    def to_warp(self) -> EvaporationParams:
+        """The device constants."""
         p = EvaporationParams()
         p.boiling_temperature = float(self.boiling_temperature)
         p.ambient_pressure = float(self.ambient_pressure)
         p.clausius = float(self.vaporisation_heat * self.molar_mass / GAS_CONSTANT)
         p.vaporisation_heat = float(self.vaporisation_heat)
         p.knudsen = float((1.0 - self.recondensation) * math.sqrt(self.molar_mass / (2.0 * math.pi * GAS_CONSTANT)))
-        p.inv_norm = 1.0 / float(surface_norm)
         return p
 
     def heat_flux_at(self, T) -> np.ndarray:
@@ -127,16 +126,18 @@ class Evaporation:
 
 class EvaporativeCooling:
     """A heat source for :class:`warp_sph.Solver` (``add_heating``) that removes q_ev through the free
-    surface of a model of dimension ``dim`` at h/dx = ``h_over_dx``."""
+    surface of a model of dimension ``dim`` at h/dx = ``h_over_dx`` and spacing ``dx`` [m]."""
 
-    def __init__(self, evaporation: Evaporation, dim: int, h_over_dx: float):
+    def __init__(self, evaporation: Evaporation, dim: int, h_over_dx: float, dx: float):
         self.evaporation = evaporation
-        self.params = evaporation.to_warp(surface_delta_normalisation(dim, h_over_dx))
+        self.params = evaporation.to_warp()
+        self.area = surface_area(dim, h_over_dx, dx)
 
     def add_heating(self, state, source_rate, loss_rate) -> None:
         wp.launch(
             _evaporative_cooling,
             dim=state.position.shape[0],
-            inputs=[self.params, state.surface, state.temperature, state.color_gradient, state.density, loss_rate],
+            inputs=[self.params, self.area, state.surface, state.temperature, state.color, state.color_gradient,
+                    state.density, loss_rate],
             device=state.position.device,
         )
