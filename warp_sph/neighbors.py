@@ -173,17 +173,19 @@ def mark_active(
     stepped: wp.array(dtype=wp.int8),
     nb: Neighbors,
     everything: wp.array(dtype=wp.int32),
+    skinless: int,
     active: wp.array(dtype=wp.int8),
 ):
     """active = 1 (on a zeroed array) for every particle within 2h of one that moves, or that moved
-    in the last drift (``stepped``, cleared here); all of them while ``everything[0]`` is set.
+    in the last drift (``stepped``, cleared here); all of them while ``everything[0]`` is set, and
+    always when the list has no skin (``skinless`` = 1).
 
     A particle left inactive has the same neighbours at the same positions with the same densities
     as when its marker and wall terms were last computed, so those need not be computed again,
-    provided the list has a skin: one that has just left a neighbour's 2h is then still on its list
-    (the solver sets ``everything`` at every step without one)."""
+    provided the list has a skin: one that has just left a neighbour's 2h is then still on its list.
+    Without a skin it is on no list to be marked by."""
     i = wp.tid()
-    if everything[0] != 0:
+    if everything[0] != 0 or skinless != 0:
         active[i] = wp.int8(1)
     elif moves(flags[i], phase[i]) or stepped[i] != wp.int8(0):
         mark_with_neighbors(nb, i, active)

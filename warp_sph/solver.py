@@ -225,12 +225,9 @@ class Solver:
             self._build_neighbors(state)
         else:
             self.neighbors.update(state.position, self.model.flags, state.phase)
-            if self.neighbors.skin <= 0.0:
-                # without a skin a particle that left a neighbour's 2h is on no list to mark it by
-                self.everything_active.fill_(1)
             self.active.zero_()
             self._launch(mark_active, [self.model.flags, state.phase, self.stepped, *self._pairs(),
-                                       self.everything_active, self.active])
+                                       self.everything_active, int(self.neighbors.skin <= 0.0), self.active])
 
     def _build_neighbors(self, state: State) -> None:
         """A complete build: the grid alone on the reference path, else grid and list."""
