@@ -15,7 +15,7 @@ import warp as wp
 
 from warp_sph import FLAG_FIXED, Model, Solver, SolverOptions, State, lattice
 from warp_sph.equations.wall import wall_pressure_velocity
-from warp_sph.flow import CurvatureNormalisation, FlowOptions, SurfaceDelta
+from warp_sph.flow import CurvatureNormalisation, FlowOptions, SurfaceDelta, SurfaceForce
 from warp_sph.flow_cases import isothermal_liquid
 from warp_sph.materials import Material
 from warp_sph.shapes import disc_of_rings
@@ -207,16 +207,19 @@ def test_surface_tension_models_on_device_match_host(device, model):
         assert model.slope_at(1500.0) > 0.0 > model.slope_at(1800.0)
 
 
-def disc(device, curvature, delta=SurfaceDelta.LOCAL, rings=20):
+def disc(device, curvature, delta=SurfaceDelta.LOCAL, rings=20, force=SurfaceForce.CSF, solid_left=False):
+    """A lattice disc of melt after one force evaluation; ``solid_left``: its half x < 0 solid."""
     positions, volumes = disc_of_rings(rings * DX, DX)
     n = positions.shape[0]
     material = isothermal_liquid(RHO, 0.1)
     model = Model.build(dim=2, dx=DX, h_over_dx=1.5, material=material, positions=positions,
                         mass=RHO * volumes, flags=np.zeros(n, np.int32), device=device)
-    st = State.from_numpy(device, position=positions, density=np.full(n, RHO),
-                          temperature=np.full(n, material.reference_temperature))
+    temperature = np.full(n, material.reference_temperature)
+    if solid_left:
+        temperature[positions[:, 0] < 0.0] = 0.5 * material.solidus
+    st = State.from_numpy(device, position=positions, density=np.full(n, RHO), temperature=temperature)
     flow = FlowOptions(sound_speed=1.0, surface_tension=ConstantSurfaceTension(0.07), curvature=curvature,
-                       delta=delta)
+                       delta=delta, surface_force=force)
     solver = Solver(model, SolverOptions(), flow=flow)
     solver.prepare(st)
     solver.find_neighbors(st)
@@ -250,6 +253,22 @@ def test_surface_delta_integrates_to_the_surface(device):
     radial = np.sum(acc[:, :2] * x, axis=1) / np.linalg.norm(x, axis=1)
     inward = -np.sum(RHO * volumes[outer] * radial[outer])
     np.testing.assert_allclose(inward / (2 * math.pi * r), 0.07 / r, rtol=0.01)
+
+
+@pytest.mark.parametrize("force", [SurfaceForce.CSF, SurfaceForce.STRESS])
+def test_surface_force_is_blind_to_which_surface_particles_move(device, force):
+    """Half a disc solid (x < 0), half melt: the surface force on every melt particle is the one it
+    gets on the all-melt disc (round-off), at the contact points too, as the solid's surface particles
+    continue the melt's surface in κ, in the local delta and in the surface stress. Leaving them out
+    (as before) made the melt's surface end at the contact: a one-sided curvature there, and in the
+    stress form a pull of about σ/d0 along the surface, into the melt."""
+    _, _, melt, outer, _, r = disc(device, CurvatureNormalisation.SEED, force=force)
+    _, st, half, _, _, _ = disc(device, CurvatureNormalisation.SEED, force=force, solid_left=True)
+    moving = st.phase.numpy() > 0
+    assert 0.45 < moving.mean() < 0.55
+    full, part = melt.acceleration.numpy()[moving], half.acceleration.numpy()[moving]
+    scale = np.abs(melt.acceleration.numpy()[outer]).max()
+    assert np.abs(part - full).max() < 1e-4 * scale
 
 
 def test_marangoni_force_on_a_flat_surface(device):

@@ -271,13 +271,13 @@ class Solver:
             if self.flow.delta == SurfaceDelta.LOCAL:
                 self._launch_pairs(
                     surface_delta_density,
-                    [self.kernel, fp, m.flags, state.phase, state.surface, state.position, state.density,
+                    [self.kernel, fp, m.flags, state.surface, self.active, state.position, state.density,
                      m.mass, state.color, state.color_gradient, *self._pairs(), self.delta_density],
                 )
             if self.flow.surface_force == SurfaceForce.STRESS:
                 self._launch(
                     surface_stress,
-                    [fp, self.surface_tension, m.flags, state.phase, state.surface, state.temperature,
+                    [fp, self.surface_tension, m.flags, state.surface, self.active, state.temperature,
                      state.color, state.color_gradient, self.delta_density, self.surface_stress],
                 )
                 self._launch_pairs(

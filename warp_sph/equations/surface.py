@@ -46,10 +46,11 @@ from ..surface_tension import (
     surface_tension_slope,
 )
 from .marker import surface_weight
+from ..model import FLAG_FIXED
 from .phase import moves
 
-__all__ = ["moving_surface_gradient", "surface_delta", "surface_delta_density", "surface_force",
-           "surface_kernel_norm", "weighted_surface_delta"]
+__all__ = ["moving_surface_gradient", "on_free_surface", "surface_delta", "surface_delta_density", "surface_force",
+           "surface_kernel_norm", "surface_member_gradient", "weighted_surface_delta"]
 
 
 def surface_kernel_norm(dim: int, h: float, dx: float) -> float:
@@ -63,6 +64,25 @@ def surface_kernel_norm(dim: int, h: float, dx: float) -> float:
     points = t[:, None] if dim == 2 else np.stack(np.meshgrid(t, t, indexing="ij"), -1).reshape(-1, 2)
     lattice_sum = float(np.sum(cubic_w_numpy(np.linalg.norm(points, axis=1), h / dx, dim - 1)))
     return kernel_normalisation(dim - 1, h) / lattice_sum
+
+
+@wp.func
+def on_free_surface(flags: wp.array(dtype=wp.int32), surface: wp.array(dtype=wp.int8), j: int):
+    """True for a particle of the free surface: flagged (C_j <= 0.95) and not a wall (``FLAG_FIXED``),
+    melt and solid alike. The surface's geometry does not depend on which of its particles move: where
+    a melt pool meets the solid top of its block, the solid's surface particles continue the melt's."""
+    return surface[j] != wp.int8(0) and (flags[j] & FLAG_FIXED) == 0
+
+
+@wp.func
+def surface_member_gradient(flags: wp.array(dtype=wp.int32), surface: wp.array(dtype=wp.int8),
+                            active: wp.array(dtype=wp.int8), color_gradient: wp.array(dtype=wp.vec3), i: int):
+    """|∇C_i| [1/m] of a particle of the free surface (:func:`on_free_surface`) within 2h of the motion
+    (``active``, ``neighbors.mark_active``), 0 for any other: the particles whose surface delta
+    density and surface stress a moving particle may read."""
+    if active[i] == wp.int8(0) or not on_free_surface(flags, surface, i):
+        return wp.float32(0.0)
+    return wp.length(color_gradient[i])
 
 
 @wp.func
@@ -92,12 +112,12 @@ def weighted_surface_delta(fp: FlowParams, color: float, gradient_length: float,
 
 @wp.func
 def _delta_density_pair(kp: KernelParams, fp: FlowParams, flags: wp.array(dtype=wp.int32),
-                        phase: wp.array(dtype=wp.int8), surface: wp.array(dtype=wp.int8), x: wp.array(dtype=wp.vec3),
+                        surface: wp.array(dtype=wp.int8), x: wp.array(dtype=wp.vec3),
                         density: wp.array(dtype=wp.float32), mass: wp.array(dtype=wp.float32),
                         color: wp.array(dtype=wp.float32), color_gradient: wp.array(dtype=wp.vec3), xi: wp.vec3,
                         ni: wp.vec3, j: int):
-    """Particle j's term V_j w_j |∇C_j| w(r_ij,t) of s_i, if j is a moving surface particle."""
-    if surface[j] != wp.int8(0) and moves(flags[j], phase[j]):
+    """Particle j's term V_j w_j |∇C_j| w(r_ij,t) of s_i, if j is on the free surface."""
+    if on_free_surface(flags, surface, j):
         d = minimum_image(xi - x[j], kp.period)
         if wp.length(d) < kp.support:
             tangential = wp.length(d - ni * wp.dot(ni, d))
@@ -112,8 +132,8 @@ def _make_surface_delta_density(query: bool):
         kp: KernelParams,
         fp: FlowParams,
         flags: wp.array(dtype=wp.int32),
-        phase: wp.array(dtype=wp.int8),
         surface: wp.array(dtype=wp.int8),
+        active: wp.array(dtype=wp.int8),
         x: wp.array(dtype=wp.vec3),
         density: wp.array(dtype=wp.float32),
         mass: wp.array(dtype=wp.float32),
@@ -122,11 +142,12 @@ def _make_surface_delta_density(query: bool):
         nb: Neighbors,
         delta_density: wp.array(dtype=wp.float32),
     ):
-        """Write s_i = Σ_j V_j w_j |∇C_j| w(r_ij,t) (dimensionless; self term included) of every moving
-        surface particle, 0 elsewhere."""
+        """Write s_i = Σ_j V_j w_j |∇C_j| w(r_ij,t) (dimensionless; self term included) of every particle
+        of the free surface near the motion (:func:`surface_member_gradient`, solid ones included:
+        the surface stress of ``equations.surface_stress`` reads theirs), 0 elsewhere."""
         i = wp.tid()
         delta_density[i] = 0.0
-        gl = moving_surface_gradient(flags, phase, surface, color_gradient, i)
+        gl = surface_member_gradient(flags, surface, active, color_gradient, i)
         if gl <= 0.0:
             return
         ni = color_gradient[i] / gl
@@ -135,12 +156,12 @@ def _make_surface_delta_density(query: bool):
         if wp.static(query):
             for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
                 if j != i:
-                    acc += _delta_density_pair(kp, fp, flags, phase, surface, x, density, mass, color,
-                                               color_gradient, xi, ni, j)
+                    acc += _delta_density_pair(kp, fp, flags, surface, x, density, mass, color, color_gradient,
+                                               xi, ni, j)
         else:
             for k in range(nb.count[i]):
-                acc += _delta_density_pair(kp, fp, flags, phase, surface, x, density, mass, color,
-                                           color_gradient, xi, ni, nb.index[k, i])
+                acc += _delta_density_pair(kp, fp, flags, surface, x, density, mass, color, color_gradient,
+                                           xi, ni, nb.index[k, i])
         delta_density[i] = acc
 
     return surface_delta_density
@@ -175,7 +196,7 @@ def _surface_pair(kp: KernelParams, st: SurfaceTensionParams, flags: wp.array(dt
         moment = -vj * wp.outer(d, grad)
         out.grad_t = acc.grad_t + vj * (clipped_temperature(st, temperature[j]) - ti) * grad
         out.m_all = acc.m_all + moment
-        if surface[j] != wp.int8(0) and moves(flags[j], phase[j]):
+        if on_free_surface(flags, surface, j):
             gj = color_gradient[j]
             lj = wp.length(gj)
             wj = surface_weight(color[j])

@@ -35,7 +35,7 @@ from ..smoothing import cubic_dwdr_numpy, cubic_grad, cubic_w_numpy
 from ..surface_tension import SurfaceTensionParams, surface_tension
 from .marker import SURFACE_THRESHOLD, surface_delta_normalisation, surface_weight_numpy
 from .phase import moves
-from .surface import moving_surface_gradient, weighted_surface_delta
+from .surface import surface_member_gradient, weighted_surface_delta
 
 __all__ = ["surface_stress", "surface_stress_force", "surface_stress_lattice_moment"]
 
@@ -87,18 +87,19 @@ def surface_stress(
     fp: FlowParams,
     st: SurfaceTensionParams,
     flags: wp.array(dtype=wp.int32),
-    phase: wp.array(dtype=wp.int8),
     surface: wp.array(dtype=wp.int8),
+    active: wp.array(dtype=wp.int8),
     temperature: wp.array(dtype=wp.float32),
     color: wp.array(dtype=wp.float32),
     color_gradient: wp.array(dtype=wp.vec3),
     delta_density: wp.array(dtype=wp.float32),
     stress: wp.array(dtype=wp.vec4),
 ):
-    """Write S_i = t_i (I - n_i n_i) with t_i = σ(T̃_i) w(C_i) δ_i/Θ [N/m²] of every moving surface
-    particle as (t_i, n_i) [N/m², unit vector], (0, 0, 0, 0) elsewhere."""
+    """Write S_i = t_i (I - n_i n_i) with t_i = σ(T̃_i) w(C_i) δ_i/Θ [N/m²] of every particle of the
+    free surface near the motion (``surface.surface_member_gradient``: solid ones too, which hold the
+    melt's surface at the pool's rim) as (t_i, n_i) [N/m², unit vector], (0, 0, 0, 0) elsewhere."""
     i = wp.tid()
-    gl = moving_surface_gradient(flags, phase, surface, color_gradient, i)
+    gl = surface_member_gradient(flags, surface, active, color_gradient, i)
     if gl <= 0.0:
         stress[i] = wp.vec4(0.0)
         return
