@@ -261,8 +261,8 @@ def test_surface_force_is_blind_to_which_surface_particles_move(device, force):
     gets on the all-melt disc (round-off), at the contact points too, as the solid's surface particles
     continue the melt's surface in κ, in the local delta and in the surface stress. Leaving them out
     (as before) made the melt's surface end at the contact: a one-sided curvature there, and in the
-    stress form a pull of about σ/d0 along the surface, into the melt."""
-    _, _, melt, outer, _, r = disc(device, CurvatureNormalisation.SEED, force=force)
+    stress form a pull along the surface into the melt of 7.7 times the Laplace force."""
+    _, _, melt, outer, _, _ = disc(device, CurvatureNormalisation.SEED, force=force)
     _, st, half, _, _, _ = disc(device, CurvatureNormalisation.SEED, force=force, solid_left=True)
     moving = st.phase.numpy() > 0
     assert 0.45 < moving.mean() < 0.55

@@ -36,7 +36,7 @@ import numpy as np
 import warp as wp
 
 from ..flow import FlowParams
-from ..model import KernelParams
+from ..model import FLAG_FIXED, KernelParams
 from ..neighbors import Neighbors, PairKernel, minimum_image
 from ..smoothing import cubic_grad, cubic_w, cubic_w_numpy, kernel_normalisation
 from ..surface_tension import (
@@ -46,7 +46,6 @@ from ..surface_tension import (
     surface_tension_slope,
 )
 from .marker import surface_weight
-from ..model import FLAG_FIXED
 from .phase import moves
 
 __all__ = ["moving_surface_gradient", "on_free_surface", "surface_delta", "surface_delta_density", "surface_force",
