@@ -1,6 +1,8 @@
 """How fast the melt moves in spot-melt runs: for each run folder, the pool against He et al. and the
 median and 99th-percentile speed of the melt (T > T_L) at every snapshot of particles.h5, against the
-capillary velocity σ/μ of the run's liquid. Used to tell the surface tension's spurious currents
+capillary velocity σ/μ of the run's liquid, and the free surface's height on the beam axis (the mean top
+of the particle columns within 50 um of it, a crater where negative) and its highest point [m], from
+the block's original surface. Used to tell the surface tension's spurious currents
 from the Marangoni flow (README, spot section):
 
     sph-slm run spot-melt --preset seed --set numerics.dx=2.5e-5 --set flow.dsigma_dT=0 --out runs/a
@@ -20,6 +22,18 @@ import numpy as np
 from warp_sph.io import read_snapshots
 
 
+def surface_heights(position: np.ndarray, dx: float) -> tuple[float, float]:
+    """The free surface's height at the axis and its highest point [m] above the block's top (the top
+    particle row's centre lies dx/2 below it) of particle positions (N, 3) [m], from the highest particle
+    of each column of width dx."""
+    columns = np.floor(position[:, :2] / dx).astype(np.int64)  # lattice columns sit at (k + 1/2) dx
+    _, inverse = np.unique(columns, axis=0, return_inverse=True)
+    top = np.full(inverse.max() + 1, -np.inf)
+    np.maximum.at(top, inverse.ravel(), position[:, 2])
+    centre = np.unique(inverse[np.hypot(position[:, 0], position[:, 1]) < 5.0e-5])
+    return float(np.mean(top[centre]) + 0.5 * dx), float(np.max(top) + 0.5 * dx)
+
+
 def speeds(folder: Path) -> dict:
     """The summary's pool figures and the melt speeds [m/s] of each snapshot of one run folder."""
     summary = json.loads((folder / "summary.json").read_text())
@@ -27,13 +41,17 @@ def speeds(folder: Path) -> dict:
     liquidus = float(config["material"]["liquidus"])
     sigma = float(config["flow"].get("sigma", 0.0)) if config["flow"].get("surface_tension") != "none" else 0.0
     capillary = sigma / float(config["material"]["viscosity"])
+    dx = float(config["numerics"]["dx"])
     rows = []
     for snap in read_snapshots(folder / "particles.h5"):
         melt = snap["temperature"] > liquidus
         speed = np.linalg.norm(snap["velocity"], axis=1)[melt]
         if speed.size:
+            kept = snap["removed"] == 0 if "removed" in snap else slice(None)
+            axis, highest = surface_heights(snap["position"][kept], dx)
             rows.append({"time_s": snap["time"], "melt_particles": int(melt.sum()),
-                         "median_m_s": float(np.median(speed)), "p99_m_s": float(np.percentile(speed, 99))})
+                         "median_m_s": float(np.median(speed)), "p99_m_s": float(np.percentile(speed, 99)),
+                         "axis_surface_m": axis, "highest_surface_m": highest})
     return {"run": folder.name, "radius_error_rel": summary["radius_error_rel"],
             "depth_error_rel": summary["depth_error_rel"], "max_temperature_K": summary["max_temperature_K"],
             "removed_mass_fraction": summary.get("removed_mass_fraction", 0.0),
@@ -58,7 +76,8 @@ def main(argv=None) -> int:
         print(f"{folder}: radius {100 * out['radius_error_rel']:+.1f} %, depth {100 * out['depth_error_rel']:+.1f} %, "
               f"peak {out['max_temperature_K']:.0f} K, lost {out['lost_J']:.3f} J, removed "
               f"{100 * out['removed_mass_fraction']:.2f} %; median melt speed per snapshot [m/s]: {median} "
-              f"(last: {100 * share:.3f} % of sigma/mu)")
+              f"(last: {100 * share:.3f} % of sigma/mu); surface on the axis [um]: "
+              + " ".join(f"{1e6 * r['axis_surface_m']:.0f}" for r in out["snapshots"]))
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))
     return 0

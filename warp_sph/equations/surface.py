@@ -105,8 +105,12 @@ def surface_delta(fp: FlowParams, gradient_length: float, delta_density: float):
 @wp.func
 def weighted_surface_delta(fp: FlowParams, color: float, gradient_length: float, delta_density: float):
     """w(C_i) δ_i [1/m]: the surface delta a particle's surface force is spread with (the fade of
-    ``equations.marker.surface_weight`` times :func:`surface_delta`)."""
-    return surface_weight(color) * surface_delta(fp, gradient_length, delta_density)
+    ``equations.marker.surface_weight`` times :func:`surface_delta`); 0 where w(C_i) = 0, whose local
+    s_i may be 0 too."""
+    w = surface_weight(color)
+    if w <= 0.0:
+        return wp.float32(0.0)
+    return w * surface_delta(fp, gradient_length, delta_density)
 
 
 @wp.func
