@@ -51,8 +51,8 @@ class SurfaceDelta(enum.IntEnum):
 
     * ``LATTICE``: one constant s, Σ_k |∇C_k| d0 across a flat surface of the initial lattice
       (``equations.marker.surface_delta_normalisation``; SPEC.md section 2).
-    * ``LOCAL``: s_i = Σ_j V_j |∇C_j| w(|r_ij - n_i (n_i · r_ij)|) over the moving surface particles
-      j, w the cubic spline of dimension d - 1: Σ δ V over a patch of surface is then its area
+    * ``LOCAL``: s_i = Σ_j V_j |∇C_j| w(|r_ij - n_i (n_i · r_ij)|) over the particles j of the
+      free surface (solid ones too), w the cubic spline of dimension d - 1: Σ δ V over a patch of surface is then its area
       whatever the spacing of the surface particles, which a relaxed free surface packs closer than
       the lattice (by 15 % on the square droplet, which makes the lattice normalisation 2 % high).
     """

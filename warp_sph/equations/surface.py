@@ -15,7 +15,11 @@ with N_i = Σ_j (m_j/ρ_j) min(R_i, R_j) W_ij (self term included) the seed's no
 terms instead of switching them on or off at once (on a lattice ball such particles set the largest
 spurious speeds). ``MOMENT`` divides both sums by the tangential moment of their
 neighbour sets instead (``flow.CurvatureNormalisation``). Only surface neighbours enter κ: inside
-the melt ∇C vanishes and n is noise. Brackbill, Kothe and Zemach (1992), J. Comput. Phys. 100, 335,
+the melt ∇C vanishes and n is noise. The surface neighbours are every particle of the free surface,
+solid or melt (:func:`on_free_surface`; walls, ``FLAG_FIXED``, excluded): where a pool meets the solid
+top of its block the solid's surface continues the melt's, so that the melt's surface does not end at
+the rim (a one-sided κ there, and in the surface stress a pull into the melt of 7.7 times the
+Laplace force; ``tests/test_flow_kernels.py``); only moving particles feel the force. Brackbill, Kothe and Zemach (1992), J. Comput. Phys. 100, 335,
 for the CSF idea; the seed's refs. 10 and 11 for the marker.
 
 The delta's normalisation s: with a free surface (no particles outside) Σ |∇C| dn across the
@@ -25,8 +29,8 @@ over the rows of a flat lattice half-space (0.410 in 2D, 0.418 in 3D at h = 1.5 
 normalisation as the surface heat losses', so that the force per unit area integrated across a flat
 surface is exactly σκ and the Laplace pressure is not 2.4 times too small. That holds for the
 spacing of the initial lattice; ``SurfaceDelta.LOCAL`` (``flow.SurfaceDelta``) instead normalises by
-the local surface density of |∇C| V, s_i = Σ_j V_j w_j |∇C_j| w(r_ij,t) over the moving surface
-particles (r_ij,t the tangential part of r_ij, w the cubic spline in d - 1 dimensions), computed by
+the local surface density of |∇C| V, s_i = Σ_j V_j w_j |∇C_j| w(r_ij,t) over the particles of
+the free surface (r_ij,t the tangential part of r_ij, w the cubic spline in d - 1 dimensions), computed by
 :func:`surface_delta_density`, so that Σ δ V over a patch of surface is its area for any spacing.
 """
 

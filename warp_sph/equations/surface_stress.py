@@ -13,7 +13,8 @@ Adams 2006, J. Comput. Phys. 213, 844; Adami, Hu and Adams 2010, J. Comput. Phys
 
 n_i = ∇C_i/|∇C_i| and the surface delta δ_i = |∇C_i|/s are those of the CSF (``equations.surface``,
 ``flow.SurfaceDelta``), T̃ the temperature clipped to the σ law's ceiling; S vanishes off the
-moving surface particles. With no particles outside a free surface the pair sum transmits only a
+free surface, and solid surface particles carry it too (they hold the melt's surface at the pool's
+rim; ``surface.on_free_surface``), though only moving particles are accelerated. With no particles outside a free surface the pair sum transmits only a
 fraction Θ of the tension σ that the layer carries: Θ = 0.728 (2D), 0.740 (3D) at h = 1.5 d0 on a flat
 lattice surface (:func:`surface_stress_lattice_moment`), and a static disc of R = 10 d0 held 0.70 of
 its Laplace pressure. S is divided by Θ (``FlowParams.stress_scale`` = 1/Θ), as the pressure gradient
