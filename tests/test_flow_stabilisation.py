@@ -283,8 +283,10 @@ def test_evaporation_from_a_flat_melt_surface(device):
     assert np.all(loss[middle] == 0.0)
 
 
-def stress_forces(device, positions, volumes, temperature, surface_tension, surface_force, flags=None):
-    """Accelerations [m/s²] from the surface force alone (pressure and viscosity zero)."""
+def stress_forces(device, positions, volumes, temperature, surface_tension, surface_force, flags=None,
+                  repulsion=0.0):
+    """Accelerations [m/s²] from the surface force alone (pressure and viscosity zero); ``repulsion``
+    the artificial stress's ε."""
     n = len(positions)
     material = isothermal_liquid(RHO, 0.0)
     flags = np.zeros(n, np.int32) if flags is None else flags
@@ -292,7 +294,7 @@ def stress_forces(device, positions, volumes, temperature, surface_tension, surf
                         flags=flags, device=device)
     st = State.from_numpy(device, position=positions, density=np.full(n, RHO), temperature=temperature)
     flow = FlowOptions(sound_speed=1.0, gravity=(0.0, 0.0, 0.0), surface_tension=surface_tension,
-                       surface_force=surface_force)
+                       surface_force=surface_force, surface_stress_repulsion=repulsion)
     solver = Solver(model, SolverOptions(), flow=flow)
     solver.prepare(st)
     solver.find_neighbors(st)
@@ -345,3 +347,34 @@ def test_surface_stress_marangoni_force_on_a_flat_surface(device):
     middle = (positions[:, 0] > 4 * DX) & (positions[:, 0] < 8 * DX)
     force = np.sum(RHO * DX**2 * acc[middle, 0]) / (4 * DX)
     np.testing.assert_allclose(force, -1.0e-4 * 1.0e3, rtol=0.03)
+
+
+def test_surface_stress_artificial_stress_pushes_a_close_pair_apart(device):
+    """A top-row particle of a flat surface moved 0.4 d0 towards its neighbour: the surface stress's
+    tension pulls it on towards it (the tensile instability that clumps particles), and with
+    Monaghan's artificial stress (ε = 0.3) it is pushed back; unmoved it feels no force along the
+    surface either way, and the Laplace force of a disc keeps 0.972 of 2σ (0.980 without; Θ computed
+    with ε)."""
+    positions = lattice(2, [12, 10, 1], DX)
+    flags = np.where(positions[:, 1] < 3 * DX, FLAG_FIXED, 0).astype(np.int32)
+    top = np.flatnonzero(np.isclose(positions[:, 1], positions[:, 1].max()))
+    moved = top[np.argsort(positions[top, 0])[5]]
+    shifted = positions.copy()
+    shifted[moved, 0] += 0.4 * DX
+    volumes = np.full(len(positions), DX**2)
+    temperature = np.full(len(positions), 298.0)
+    sigma = ConstantSurfaceTension(0.07)
+    push = {}
+    for repulsion in (0.0, 0.3):
+        flat = stress_forces(device, positions, volumes, temperature, sigma, SurfaceForce.STRESS, flags=flags,
+                             repulsion=repulsion)
+        assert abs(flat[moved, 0]) < 1e-3 * 0.07 / (RHO * DX**2)  # unmoved: balanced along the surface
+        acc = stress_forces(device, shifted, volumes, temperature, sigma, SurfaceForce.STRESS, flags=flags,
+                            repulsion=repulsion)
+        push[repulsion] = acc[moved, 0] * RHO * DX**2 / 0.07
+    assert push[0.0] > 0.03 and push[0.3] < -0.1, push  # +0.065 and -0.333 of σ/(ρ d0²)
+    disc, disc_volumes = disc_of_rings(20 * DX, DX)
+    acc = stress_forces(device, disc, disc_volumes, np.full(len(disc_volumes), 298.0), sigma, SurfaceForce.STRESS,
+                        repulsion=0.3)
+    upper = disc[:, 1] > 0.0
+    np.testing.assert_allclose(-np.sum(RHO * disc_volumes[upper] * acc[upper, 1]), 2 * 0.07, rtol=0.035)

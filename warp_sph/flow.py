@@ -84,8 +84,8 @@ class FlowParams:
     [1/m^(d-1)] of its surface kernel (divided by that kernel's lattice sum), the curvature
     normalisation (``CurvatureNormalisation``), the spatial dimension, the neighbour skin [m], and
     the two stabilising terms' coefficients: ν_a = α c_z h of the artificial viscosity and δ h c_z of
-    the density diffusion [m²/s] (0: off), and 1/Θ of the surface stress (dimensionless,
-    ``equations.surface_stress``)."""
+    the density diffusion [m²/s] (0: off), 1/Θ of the surface stress and its artificial stress's ε
+    (dimensionless, ``equations.surface_stress``), and 1/W(d0) [m^d] of that artificial stress."""
 
     sound_speed2: float
     gravity: wp.vec3
@@ -100,6 +100,8 @@ class FlowParams:
     artificial_viscosity: float
     density_diffusion: float
     stress_scale: float
+    stress_repulsion: float
+    inv_w_spacing: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -137,6 +139,9 @@ class FlowOptions:
             stress), e.g. the boiling point, beyond which the fits are not valid; None: no ceiling
             (``surface_tension.clipped_temperature``).
         surface_force: the form of the surface force (``SurfaceForce``).
+        surface_stress_repulsion: ε of Monaghan's (2000) artificial stress on the surface stress's pair
+            terms, which keeps its tension from clumping particles (the tensile instability;
+            ``equations.surface_stress``; dimensionless, typically 0.2-0.3; 0: off).
         evaporation: the Hertz-Knudsen-Langmuir evaporative cooling of the free surface
             (``equations.evaporation``), added to the run's heat sources; None: none.
     """
@@ -155,6 +160,7 @@ class FlowOptions:
     density_diffusion: float = 0.0
     surface_tension_max_temperature: float | None = None
     surface_force: SurfaceForce = SurfaceForce.CSF
+    surface_stress_repulsion: float = 0.0
     evaporation: Evaporation | None = None
 
     def __post_init__(self):
@@ -167,7 +173,7 @@ class FlowOptions:
         if not (0.0 <= self.neighbor_skin <= 1.0):
             raise ValueError(f"flow.neighbor_skin: must be in [0, 1] (a fraction of h), got "
                              f"{self.neighbor_skin}")
-        for name in ("artificial_viscosity", "density_diffusion"):
+        for name in ("artificial_viscosity", "density_diffusion", "surface_stress_repulsion"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 10.0):
                 raise ValueError(f"flow.{name}: must be a number in [0, 10], got {value}")
@@ -183,7 +189,7 @@ class FlowOptions:
         ``"constant"``, ``"linear"`` or ``"sahoo"``), ``sigma`` [N/m], ``dsigma_dT`` [N/(m K)] (the
         linear slope; for Sahoo the -A of its linear part), ``sigma_reference_temperature`` [K],
         ``curvature`` (``"seed"`` or ``"moment"``), ``delta`` (``"local"`` or ``"lattice"``),
-        ``surface_force`` (``"csf"`` or ``"stress"``),
+        ``surface_force`` (``"csf"`` or ``"stress"``), ``surface_stress_repulsion`` (ε),
         ``viscous_dissipation`` (bool), ``neighbor_skin`` (a fraction of h), ``artificial_viscosity``
         (α), ``density_diffusion`` (δ), ``surface_tension_max_temperature`` [K] (0: no ceiling),
         ``evaporation`` (bool) with ``boiling_temperature`` [K], ``vaporisation_heat`` [J/kg] and
@@ -194,7 +200,7 @@ class FlowOptions:
         known = {"sound_speed", "gravity", "surface_tension", "sigma", "dsigma_dT",
                  "sigma_reference_temperature", "curvature", "delta", "viscous_dissipation", "neighbor_skin",
                  "artificial_viscosity", "density_diffusion", "surface_tension_max_temperature",
-                 "surface_force"} | _EVAPORATION
+                 "surface_force", "surface_stress_repulsion"} | _EVAPORATION
         unknown = sorted(set(table) - known)
         if unknown:
             raise ValueError(f"flow.{unknown[0]}: unknown key")
@@ -223,6 +229,7 @@ class FlowOptions:
             density_diffusion=float(table.get("density_diffusion", 0.0)),
             surface_tension_max_temperature=None if ceiling == 0.0 else ceiling,
             surface_force=SurfaceForce[surface_force],
+            surface_stress_repulsion=float(table.get("surface_stress_repulsion", 0.0)),
             evaporation=evaporation_from(table),
         )
 

@@ -16,6 +16,7 @@ import dataclasses
 import logging
 import math
 
+import numpy as np
 import warp as wp
 
 from .boundary import DirichletTemperature
@@ -33,7 +34,7 @@ from .flow import FlowOptions, FlowParams, SurfaceDelta, SurfaceForce
 from .integrator import drift, kick
 from .model import Model
 from .neighbors import NeighborList, default_max_neighbors, mark_active
-from .smoothing import laplacian_lattice_moment
+from .smoothing import cubic_w_numpy, laplacian_lattice_moment
 from .state import State
 from .surface_tension import no_surface_tension
 from .timestep import TimeStepFactors, TimeStepParams, advance_clock, finish_step, stable_step
@@ -176,7 +177,11 @@ class Solver:
         p.artificial_viscosity = float(flow.artificial_viscosity * flow.sound_speed * m.h)
         p.density_diffusion = float(flow.density_diffusion * m.h * flow.sound_speed)
         stress = flow.surface_force == SurfaceForce.STRESS and m.dim >= 2
-        p.stress_scale = 1.0 / surface_stress_lattice_moment(m.dim, h_over_dx) if stress else 0.0
+        repulsion = float(flow.surface_stress_repulsion)
+        p.stress_scale = (1.0 / surface_stress_lattice_moment(m.dim, h_over_dx, repulsion=repulsion)
+                          if stress else 0.0)
+        p.stress_repulsion = repulsion
+        p.inv_w_spacing = 1.0 / float(cubic_w_numpy(np.ones(1), h_over_dx, m.dim)[0]) * m.dx**m.dim
         self.flow_params = p
         self.acceleration = wp.zeros(n, dtype=wp.vec3, device=device)
         self.density_rate = wp.zeros(n, dtype=wp.float32, device=device)
@@ -282,7 +287,7 @@ class Solver:
                 )
                 self._launch_pairs(
                     surface_stress_force,
-                    [self.kernel, m.flags, state.phase, state.position, state.density, m.mass, self.surface_stress,
+                    [self.kernel, fp, m.flags, state.phase, state.position, state.density, m.mass, self.surface_stress,
                      *self._pairs(), self.acceleration],
                 )
                 return

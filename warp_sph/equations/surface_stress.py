@@ -22,6 +22,18 @@ and the delta are by their lattice moments. Unlike the CSF force, whose sum over
 not zero (it pushes the fragment as a whole: about σ/(ρ d0²) = 6e6 m/s² for 316L at d0 = 6 um),
 the pair terms here are antisymmetric, so the surface force of any isolated piece of melt sums to
 zero exactly and can only reshape it. The curvature is implicit (κ is not computed).
+
+The stress is a tension: its pair terms attract, as a negative pressure would, and like one they
+clump particles whose spacing falls below d0, where the cubic spline's gradient fades (the tensile
+instability; Swegle et al. 1995). Monaghan's (2000) artificial stress, J. Comput. Phys. 159, 290
+(Gray, Monaghan and Swift 2001, Comput. Methods Appl. Mech. Eng. 190, 6641), adds to each pair the
+repulsive stress -ε S/ρ² scaled by f^4, f = W(r_ij)/W(d0):
+
+    (du/dt)_i += Σ_j m_j (1 - ε f_ij^4) (S_i/ρ_i² + S_j/ρ_j²) · ∇_i W_ij
+
+(ε = ``FlowOptions.surface_stress_repulsion``, 0: off), which leaves the pairs at d0 and beyond
+nearly as they are (f <= 1) and turns the closer ones repulsive (f(0) = 1.8 at h = 1.5 d0). Θ
+below is computed with the same factor, so a flat lattice surface still transmits σ.
 """
 
 from __future__ import annotations
@@ -32,7 +44,7 @@ import warp as wp
 from ..flow import FlowParams
 from ..model import KernelParams
 from ..neighbors import Neighbors, PairKernel, minimum_image
-from ..smoothing import cubic_dwdr_numpy, cubic_grad, cubic_w_numpy
+from ..smoothing import cubic_dwdr_numpy, cubic_grad, cubic_w, cubic_w_numpy
 from ..surface_tension import SurfaceTensionParams, surface_tension
 from .marker import SURFACE_THRESHOLD, surface_delta_normalisation, surface_weight_numpy
 from .phase import moves
@@ -41,14 +53,16 @@ from .surface import surface_member_gradient, weighted_surface_delta
 __all__ = ["surface_stress", "surface_stress_force", "surface_stress_lattice_moment"]
 
 
-def surface_stress_lattice_moment(dim: int, h_over_dx: float, threshold: float = SURFACE_THRESHOLD) -> float:
+def surface_stress_lattice_moment(dim: int, h_over_dx: float, threshold: float = SURFACE_THRESHOLD,
+                                  repulsion: float = 0.0) -> float:
     """Θ: the tension the pair sum transmits across a plane normal to a flat free surface of the simple
     cubic lattice, per unit length, for the stress σ δ_k (I - n n) with σ = 1 (dimensionless).
 
     Lattice units (d0 = 1, ρ = 1): rows k at depth z_k = -(k + 1/2), flagged where C_k <= threshold,
     δ_k = |∇C_k|/S (``marker.surface_delta_normalisation``, so Σ_k δ_k = 1); the force of the
     particles at x < 0 on those at x > 0 of one lateral row is Σ_j Σ_i (δ_i + δ_j) W'(r_ij) x_ji/r_ij,
-    which would be -1 for a two-sided layer.
+    which would be -1 for a two-sided layer; each pair weighed by the artificial stress's
+    1 - ε (W(r_ij)/W(d0))^4 with ε = ``repulsion``.
     """
     reach = int(np.ceil(2.0 * h_over_dx)) + 1
     norm = surface_delta_normalisation(dim, h_over_dx, threshold, weighted=True)
@@ -67,6 +81,7 @@ def surface_stress_lattice_moment(dim: int, h_over_dx: float, threshold: float =
             grad = np.sum(cubic_dwdr_numpy(r[inside], h_over_dx, dim)[:, None] * d[inside] / r[inside, None], axis=0)
             delta[k] = float(surface_weight_numpy(c)) * np.linalg.norm(grad) / norm
     columns = np.arange(-reach, reach) + 0.5
+    w_spacing = float(cubic_w_numpy(np.ones(1), h_over_dx, dim)[0])
     left = [columns[columns < 0]] + [lateral] * (dim - 2)
     force = 0.0
     for zj, delta_j in zip(depth, delta):
@@ -79,7 +94,8 @@ def surface_stress_lattice_moment(dim: int, h_over_dx: float, threshold: float =
                 ri = np.stack(np.meshgrid(*(left + [np.array([zi])]), indexing="ij"), axis=-1).reshape(-1, dim)
                 d = rj - ri
                 r = np.linalg.norm(d, axis=1)
-                force += (delta_i + delta_j) * float(np.sum(cubic_dwdr_numpy(r, h_over_dx, dim) * d[:, 0] / r))
+                weight = 1.0 - repulsion * (cubic_w_numpy(r, h_over_dx, dim) / w_spacing) ** 4
+                force += (delta_i + delta_j) * float(np.sum(weight * cubic_dwdr_numpy(r, h_over_dx, dim) * d[:, 0] / r))
     return -force
 
 
@@ -118,11 +134,11 @@ def stress_dot(s: wp.vec4, g: wp.vec3):
 
 
 @wp.func
-def _stress_pair(kp: KernelParams, x: wp.array(dtype=wp.vec3), density: wp.array(dtype=wp.float32),
+def _stress_pair(kp: KernelParams, fp: FlowParams, x: wp.array(dtype=wp.vec3), density: wp.array(dtype=wp.float32),
                  mass: wp.array(dtype=wp.float32), stress: wp.array(dtype=wp.vec4), xi: wp.vec3, si: wp.vec4,
                  rho_i: float, j: int):
-    """m_j (S_i/ρ_i² + S_j/ρ_j²) · ∇_i W_ij [m/s²]; nothing to read further where neither particle
-    carries a stress (the inside of the melt)."""
+    """m_j (1 - ε f_ij^4) (S_i/ρ_i² + S_j/ρ_j²) · ∇_i W_ij [m/s²] (module docstring); nothing to read
+    further where neither particle carries a stress (the inside of the melt)."""
     sj = stress[j]
     if si[0] == 0.0 and sj[0] == 0.0:
         return wp.vec3(0.0, 0.0, 0.0)
@@ -131,7 +147,9 @@ def _stress_pair(kp: KernelParams, x: wp.array(dtype=wp.vec3), density: wp.array
     if r < kp.support:
         rho_j = density[j]
         g = cubic_grad(d, r, kp.inv_h, kp.norm)
-        return mass[j] * (stress_dot(si, g) / (rho_i * rho_i) + stress_dot(sj, g) / (rho_j * rho_j))
+        f = cubic_w(r, kp.inv_h, kp.norm) * fp.inv_w_spacing
+        weight = 1.0 - fp.stress_repulsion * f * f * f * f
+        return weight * mass[j] * (stress_dot(si, g) / (rho_i * rho_i) + stress_dot(sj, g) / (rho_j * rho_j))
     return wp.vec3(0.0, 0.0, 0.0)
 
 
@@ -139,6 +157,7 @@ def _make_surface_stress_force(query: bool):
     @wp.kernel
     def surface_stress_force(
         kp: KernelParams,
+        fp: FlowParams,
         flags: wp.array(dtype=wp.int32),
         phase: wp.array(dtype=wp.int8),
         x: wp.array(dtype=wp.vec3),
@@ -159,10 +178,10 @@ def _make_surface_stress_force(query: bool):
         if wp.static(query):
             for j in wp.hash_grid_query(nb.grid, xi, nb.radius):
                 if j != i:
-                    acc += _stress_pair(kp, x, density, mass, stress, xi, si, rho_i, j)
+                    acc += _stress_pair(kp, fp, x, density, mass, stress, xi, si, rho_i, j)
         else:
             for k in range(nb.count[i]):
-                acc += _stress_pair(kp, x, density, mass, stress, xi, si, rho_i, nb.index[k, i])
+                acc += _stress_pair(kp, fp, x, density, mass, stress, xi, si, rho_i, nb.index[k, i])
         acceleration[i] = acceleration[i] + acc
 
     return surface_stress_force
