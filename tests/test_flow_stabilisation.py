@@ -378,3 +378,56 @@ def test_surface_stress_artificial_stress_pushes_a_close_pair_apart(device):
                         repulsion=0.3)
     upper = disc[:, 1] > 0.0
     np.testing.assert_allclose(-np.sum(RHO * disc_volumes[upper] * acc[upper, 1]), 2 * 0.07, rtol=0.035)
+
+
+def test_particle_shifting_spreads_a_close_pair_and_spares_the_surface_normal(device):
+    """Lind et al.'s shifting velocity -A h |u| ∇C: zero for a melt at rest; in a moving periodic
+    lattice a particle moved 0.4 d0 towards its neighbour is shifted back (against the move), and on a
+    flat free surface no particle is shifted along the normal (out of the melt)."""
+    from warp_sph.equations.shifting import shifting_velocity
+
+    def shift_of(positions, velocity, period=(0.0, 0.0, 0.0), flags=None):
+        flow = FlowOptions(sound_speed=10.0, gravity=(0.0, 0.0, 0.0), particle_shifting=2.0)
+        _, st, solver = build(device, positions, flow, period=period, flags=flags,
+                              velocity=np.tile(velocity, (len(positions), 1)))
+        wp.launch(shifting_velocity, dim=len(positions), device=device,
+                  inputs=[solver.flow_params, solver.model.flags, st.phase, st.color, st.color_gradient,
+                          st.velocity, solver.shift_velocity])
+        return solver.shift_velocity.numpy().astype(np.float64)
+
+    n = 12
+    block = lattice(2, [n, n, 1], DX)
+    period = (n * DX, n * DX, 0.0)
+    moved = int(np.argmin(np.linalg.norm(block - np.array([6.5, 6.5, 0.0]) * DX, axis=1)))
+    shifted = block.copy()
+    shifted[moved, 0] += 0.4 * DX
+    assert np.abs(shift_of(shifted, [0.0, 0.0, 0.0], period)).max() == 0.0
+    u = shift_of(shifted, [1.0, 0.0, 0.0], period)
+    assert u[moved, 0] < -0.05 and abs(u[moved, 1]) < 1e-6 * abs(u[moved, 0])
+    assert np.abs(shift_of(block, [1.0, 0.0, 0.0], period)).max() < 1e-4
+    layer = lattice(2, [n, 8, 1], DX)
+    flags = np.where(layer[:, 1] < 2 * DX, FLAG_FIXED, 0).astype(np.int32)
+    u = shift_of(layer, [1.0, 0.0, 0.0], (n * DX, 0.0, 0.0), flags)
+    assert np.abs(u[:, 1]).max() < 1e-4
+
+
+def test_artificial_pressure_turns_a_close_pair_under_tension_apart(device):
+    """Two melt particles 0.4 d0 apart at p = -100 Pa: the pressure term pulls them together (the
+    tensile instability), with Monaghan's artificial pressure (ε = 0.2; ε f^4 = 1.41 there) it pushes
+    them apart; at p > 0 it changes nothing; the pair forces stay antisymmetric."""
+    positions = np.array([[0.0, 0.0, 0.0], [0.4 * DX, 0.0, 0.0]])
+    c = 10.0
+    accelerations = {}
+    for repulsion in (0.0, 0.2):
+        for p in (-100.0, 100.0):
+            flow = FlowOptions(sound_speed=c, gravity=(0.0, 0.0, 0.0), pressure_repulsion=repulsion)
+            _, st, solver = build(device, positions, flow, density=np.full(2, RHO + p / c**2))
+            solver.pressure(st)
+            np.testing.assert_allclose(st.pressure.numpy(), p, rtol=1e-3)
+            solver.forces(st)
+            acc = solver.acceleration.numpy().astype(np.float64)
+            np.testing.assert_allclose(acc[0], -acc[1], atol=1e-9 * np.abs(acc).max())
+            accelerations[repulsion, p] = acc[1, 0]  # > 0: the right particle is pushed away
+    assert accelerations[0.0, -100.0] < 0.0 < accelerations[0.2, -100.0]
+    assert accelerations[0.2, 100.0] == pytest.approx(accelerations[0.0, 100.0], rel=1e-6)
+    assert accelerations[0.0, 100.0] > 0.0

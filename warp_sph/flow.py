@@ -85,7 +85,9 @@ class FlowParams:
     normalisation (``CurvatureNormalisation``), the spatial dimension, the neighbour skin [m], and
     the two stabilising terms' coefficients: ν_a = α c_z h of the artificial viscosity and δ h c_z of
     the density diffusion [m²/s] (0: off), 1/Θ of the surface stress and its artificial stress's ε
-    (dimensionless, ``equations.surface_stress``), and 1/W(d0) [m^d] of that artificial stress."""
+    (dimensionless, ``equations.surface_stress``), 1/W(d0) [m^d] of that artificial stress, and A h [m]
+    of the particle shifting (``equations.shifting``; 0: off), and ε of the artificial pressure
+    (``equations.momentum``; 0: off)."""
 
     sound_speed2: float
     gravity: wp.vec3
@@ -102,6 +104,8 @@ class FlowParams:
     stress_scale: float
     stress_repulsion: float
     inv_w_spacing: float
+    shifting: float
+    pressure_repulsion: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,6 +146,11 @@ class FlowOptions:
         surface_stress_repulsion: ε of Monaghan's (2000) artificial stress on the surface stress's pair
             terms, which keeps its tension from clumping particles (the tensile instability;
             ``equations.surface_stress``; dimensionless, typically 0.2-0.3; 0: off).
+        particle_shifting: A of the particle shifting δr = -A h |u| dt ∇C (Lind et al. 2012;
+            ``equations.shifting``; dimensionless, typically 2; 0: off).
+        pressure_repulsion: ε of Monaghan's (2000) artificial pressure between pairs under tension
+            (p < 0), which keeps them from clumping (``equations.momentum``; dimensionless, typically
+            0.2; 0: off).
         evaporation: the Hertz-Knudsen-Langmuir evaporative cooling of the free surface
             (``equations.evaporation``), added to the run's heat sources; None: none.
     """
@@ -161,6 +170,8 @@ class FlowOptions:
     surface_tension_max_temperature: float | None = None
     surface_force: SurfaceForce = SurfaceForce.CSF
     surface_stress_repulsion: float = 0.0
+    particle_shifting: float = 0.0
+    pressure_repulsion: float = 0.0
     evaporation: Evaporation | None = None
 
     def __post_init__(self):
@@ -173,7 +184,8 @@ class FlowOptions:
         if not (0.0 <= self.neighbor_skin <= 1.0):
             raise ValueError(f"flow.neighbor_skin: must be in [0, 1] (a fraction of h), got "
                              f"{self.neighbor_skin}")
-        for name in ("artificial_viscosity", "density_diffusion", "surface_stress_repulsion"):
+        for name in ("artificial_viscosity", "density_diffusion", "surface_stress_repulsion", "particle_shifting",
+                     "pressure_repulsion"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 10.0):
                 raise ValueError(f"flow.{name}: must be a number in [0, 10], got {value}")
@@ -189,7 +201,7 @@ class FlowOptions:
         ``"constant"``, ``"linear"`` or ``"sahoo"``), ``sigma`` [N/m], ``dsigma_dT`` [N/(m K)] (the
         linear slope; for Sahoo the -A of its linear part), ``sigma_reference_temperature`` [K],
         ``curvature`` (``"seed"`` or ``"moment"``), ``delta`` (``"local"`` or ``"lattice"``),
-        ``surface_force`` (``"csf"`` or ``"stress"``), ``surface_stress_repulsion`` (ε),
+        ``surface_force`` (``"csf"`` or ``"stress"``), ``surface_stress_repulsion`` (ε), ``particle_shifting`` (A), ``pressure_repulsion`` (ε),
         ``viscous_dissipation`` (bool), ``neighbor_skin`` (a fraction of h), ``artificial_viscosity``
         (α), ``density_diffusion`` (δ), ``surface_tension_max_temperature`` [K] (0: no ceiling),
         ``evaporation`` (bool) with ``boiling_temperature`` [K], ``vaporisation_heat`` [J/kg] and
@@ -200,7 +212,8 @@ class FlowOptions:
         known = {"sound_speed", "gravity", "surface_tension", "sigma", "dsigma_dT",
                  "sigma_reference_temperature", "curvature", "delta", "viscous_dissipation", "neighbor_skin",
                  "artificial_viscosity", "density_diffusion", "surface_tension_max_temperature",
-                 "surface_force", "surface_stress_repulsion"} | _EVAPORATION
+                 "surface_force", "surface_stress_repulsion", "particle_shifting",
+                 "pressure_repulsion"} | _EVAPORATION
         unknown = sorted(set(table) - known)
         if unknown:
             raise ValueError(f"flow.{unknown[0]}: unknown key")
@@ -230,6 +243,8 @@ class FlowOptions:
             surface_tension_max_temperature=None if ceiling == 0.0 else ceiling,
             surface_force=SurfaceForce[surface_force],
             surface_stress_repulsion=float(table.get("surface_stress_repulsion", 0.0)),
+            particle_shifting=float(table.get("particle_shifting", 0.0)),
+            pressure_repulsion=float(table.get("pressure_repulsion", 0.0)),
             evaporation=evaporation_from(table),
         )
 

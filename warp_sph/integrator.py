@@ -46,6 +46,7 @@ def drift(
     flags: wp.array(dtype=wp.int32),
     phase: wp.array(dtype=wp.int8),
     velocity: wp.array(dtype=wp.vec3),
+    shift: wp.array(dtype=wp.vec3),
     density_rate: wp.array(dtype=wp.float32),
     dt: wp.array(dtype=wp.float64),
     reference: wp.array(dtype=wp.vec3),
@@ -58,7 +59,8 @@ def drift(
     moved: wp.array(dtype=wp.int32),
     stepped: wp.array(dtype=wp.int8),
 ):
-    """r += dt u [m], ρ += dt dρ/dt [kg/m³] (compensated) for every moving particle; flags
+    """r += dt (u + u_s) [m], ρ += dt dρ/dt [kg/m³] (compensated) for every moving particle, u_s the
+    particle shifting's velocity [m/s] (``equations.shifting``; zeros when off); flags
     displacements from ``reference`` [m] beyond skin/4 (``stale``) and skin/2 (``moved``), and
     every particle it moves in ``stepped``."""
     i = wp.tid()
@@ -67,14 +69,14 @@ def drift(
     stepped[i] = wp.int8(1)
     h = float(dt[0])
     x = position[i]
-    y = h * velocity[i] - position_carry[i]
+    y = h * (velocity[i] + shift[i]) - position_carry[i]
     x_new = x + y
     position_carry[i] = (x_new - x) - y
     position[i] = x_new
-    shift = wp.length(x_new - reference[i])
-    if shift > 0.25 * skin:
+    displacement = wp.length(x_new - reference[i])
+    if displacement > 0.25 * skin:
         stale[0] = 1
-        if shift > 0.5 * skin:
+        if displacement > 0.5 * skin:
             moved[0] = 1
     rho = density[i]
     z = h * density_rate[i] - density_carry[i]

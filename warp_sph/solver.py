@@ -26,6 +26,7 @@ from .equations.heat import advance_temperature, conduction, mark_conduction
 from .equations.marker import SURFACE_THRESHOLD, surface_delta_normalisation, surface_marker
 from .equations.momentum import gradient_lattice_moment, momentum
 from .equations.phase import hold_still, phase_from_temperature
+from .equations.shifting import shifting_velocity
 from .equations.state_equation import equation_of_state
 from .equations.surface import surface_delta_density, surface_force, surface_kernel_norm
 from .equations.surface_stress import surface_stress, surface_stress_force, surface_stress_lattice_moment
@@ -182,11 +183,14 @@ class Solver:
                           if stress else 0.0)
         p.stress_repulsion = repulsion
         p.inv_w_spacing = 1.0 / float(cubic_w_numpy(np.ones(1), h_over_dx, m.dim)[0]) * m.dx**m.dim
+        p.shifting = float(flow.particle_shifting * m.h)
+        p.pressure_repulsion = float(flow.pressure_repulsion)
         self.flow_params = p
         self.acceleration = wp.zeros(n, dtype=wp.vec3, device=device)
         self.density_rate = wp.zeros(n, dtype=wp.float32, device=device)
         self.viscous_velocity = wp.zeros(n, dtype=wp.vec3, device=device)
         self.position_carry = wp.zeros(n, dtype=wp.vec3, device=device)
+        self.shift_velocity = wp.zeros(n, dtype=wp.vec3, device=device)
         self.density_carry = wp.zeros(n, dtype=wp.float32, device=device)
         self.curvature = wp.zeros(n, dtype=wp.float32, device=device)
         self.delta_density = wp.zeros(n, dtype=wp.float32, device=device)
@@ -313,9 +317,13 @@ class Solver:
         m = self.model
         self._launch(kick, [m.flags, state.phase, self.acceleration, state.dt, state.velocity])
         self.continuity(state)
+        if self.flow.particle_shifting > 0.0:
+            self._launch(shifting_velocity, [self.flow_params, m.flags, state.phase, state.color,
+                                             state.color_gradient, state.velocity, self.shift_velocity])
         self._launch(
             drift,
-            [m.flags, state.phase, state.velocity, self.density_rate, state.dt, self.neighbors.reference,
+            [m.flags, state.phase, state.velocity, self.shift_velocity, self.density_rate, state.dt,
+             self.neighbors.reference,
              self.flow_params.skin, state.position, self.position_carry, state.density, self.density_carry,
              self.neighbors.stale, self.moved_too_far, self.stepped],
         )

@@ -28,6 +28,13 @@ for separating pairs and repulsive along r_ij for approaching ones: it takes kin
 compressive motions only (the acoustic noise of a weakly compressible melt), and acts as a shear
 viscosity of about α c_z h/(2(d + 2)) (Monaghan 2005, Rep. Prog. Phys. 68, 1703) in
 shear flows that also compress. Its dissipated energy is not added to the heat equation.
+
+Under tension (p < 0) the pressure term attracts, and pairs closer than d0, where the cubic spline's
+gradient fades, clump (the tensile instability; Swegle et al. 1995): a flowing melt with p from -20
+to +20 kPa had 35-51 % of its particles within d0/2 of another. Monaghan's (2000) artificial pressure,
+J. Comput. Phys. 159, 290, adds ε f^4 (max(-p_i, 0) + max(-p_j, 0)), f = W(r_ij)/W(d0), to p_i + p_j
+(``FlowParams.pressure_repulsion`` = ε, typically 0.2; 0: off): pairs at d0 and beyond barely change,
+closer ones under tension repel. Symmetric in i, j, so momentum stays conserved.
 """
 
 from __future__ import annotations
@@ -39,7 +46,7 @@ from ..flow import FlowParams
 from ..materials import MaterialParams
 from ..model import KernelParams
 from ..neighbors import Neighbors, PairKernel, minimum_image
-from ..smoothing import cubic_dwdr_numpy, cubic_grad
+from ..smoothing import cubic_dwdr_numpy, cubic_grad, cubic_w
 from .phase import moves
 
 __all__ = ["artificial_viscosity_pair", "gradient_lattice_moment", "momentum", "morris_pair", "pressure_pair"]
@@ -59,6 +66,17 @@ def gradient_lattice_moment(dim: int, h_over_dx: float) -> float:
 def pressure_pair(mj: float, pi: float, pj: float, rho_i: float, rho_j: float, grad: wp.vec3):
     """-m_j (p_i + p_j)/(ρ_i ρ_j) ∇_i W_ij [m/s²]."""
     return -mj * (pi + pj) / (rho_i * rho_j) * grad
+
+
+@wp.func
+def artificial_pressure(fp: FlowParams, kp: KernelParams, r: float, pi: float, pj: float):
+    """ε (W(r)/W(d0))^4 (max(-p_i, 0) + max(-p_j, 0)) [Pa]: Monaghan's (2000) artificial pressure,
+    added to p_i + p_j in the pressure term, which makes a pair under tension repel at close range
+    (module docstring; 0 where ``FlowParams.pressure_repulsion`` = 0)."""
+    if fp.pressure_repulsion <= 0.0:
+        return 0.0
+    f = cubic_w(r, kp.inv_h, kp.norm) * fp.inv_w_spacing
+    return fp.pressure_repulsion * f * f * f * f * (wp.max(-pi, 0.0) + wp.max(-pj, 0.0))
 
 
 @wp.func
@@ -101,7 +119,9 @@ def _momentum_pair(kp: KernelParams, fp: FlowParams, flags: wp.array(dtype=wp.in
     if r < kp.support:
         grad = cubic_grad(d, r, kp.inv_h, kp.norm)
         rho_j = density[j]
-        out.pressure = acc.pressure + pressure_pair(mass[j], pi, pressure[j], rho_i, rho_j, grad)
+        pj = pressure[j]
+        out.pressure = acc.pressure + pressure_pair(mass[j], pi + artificial_pressure(fp, kp, r, pi, pj), pj, rho_i,
+                                                    rho_j, grad)
         uij = ui - viscous_velocity[j]
         out.viscous = acc.viscous + morris_pair(mass[j], mu_sum, rho_i, rho_j, uij, d, r, grad, kp.eta2)
         if fp.artificial_viscosity > 0.0 and moves(flags[j], phase[j]):
