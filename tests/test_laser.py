@@ -197,3 +197,32 @@ def test_energy_audit_closes_on_insulated_block(device, power, tolerance):
         assert state.peak_temperature.numpy().max() < STEEL.solidus
     assert enthalpy(model, state) - before == pytest.approx(deposited, rel=tolerance)
     assert math.isclose(deposited, power * 2e-5 * laser.absorbed_fraction(10 * dx), rel_tol=0.01)
+
+
+def test_surface_entry_never_absorbs_more_than_the_flux_into_a_column(device):
+    # a plate with six extra particles packed within 0.1 dx of its centre column's top particle (as a
+    # flowing melt clumps them): each would absorb as a whole particle, the column 1.9 times the flux
+    # through it; the column is held to the flux (A_c <= 1), and every other column keeps its lattice
+    # rate (A_c = 1 - exp(-α L) of the midpoint rule < 1)
+    dx, alpha = 1e-5, 5e4
+    counts = (9, 9, 10)
+    plate_positions = lattice(3, counts, dx, origin=(-4.5 * dx, -4.5 * dx, -10 * dx))
+    top = int(np.argmin(np.linalg.norm(plate_positions - np.array([0.0, 0.0, -0.5 * dx]), axis=1)))
+    rng = np.random.default_rng(0)
+    extra = plate_positions[top] + rng.uniform(-0.05, 0.05, size=(6, 3)) * dx
+    extra[:, 2] = np.minimum(extra[:, 2], plate_positions[top, 2])  # the column's top stays where it was
+    laser = Laser(ScanPath.stationary(0.0, 0.0, 100.0, 0.0, 1.0), spot_radius=1e-3, reflectivity=0.0,
+                  absorption=alpha, entry=EntryHeight.SURFACE, profile=LaserProfile.GAUSSIAN_NORMALIZED)
+    flux = 2.0 * 100.0 / (math.pi * 1e-3**2)  # W/m² at the axis of the normalised 1/e² Gaussian
+    model, state = solid(device, plate_positions, dx)
+    lattice_rate = _heating(model, state, laser, device)
+    model, state = solid(device, np.concatenate([plate_positions, extra]), dx)
+    rate = _heating(model, state, laser, device)
+    column = np.concatenate([np.hypot(plate_positions[:, 0], plate_positions[:, 1]) < 0.5 * dx, np.ones(6, bool)])
+    assert rate[column].sum() <= flux * dx**2 * (1.0 + 1e-4)
+    assert rate[column].sum() > 0.99 * flux * dx**2
+    others = ~column[: len(plate_positions)]
+    np.testing.assert_allclose(rate[: len(plate_positions)][others], lattice_rate[others], rtol=1e-5)
+    uncapped = alpha * dx * np.exp(-alpha * (np.concatenate([plate_positions, extra])[column, 2].max()
+                                             + 0.5 * dx - np.concatenate([plate_positions, extra])[column, 2]))
+    assert uncapped.sum() > 1.5  # what the column would have taken without the bound

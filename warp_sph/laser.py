@@ -22,6 +22,14 @@ a body with gaps, exp(-α τ) (Siegel & Howell, Thermal Radiation Heat Transfer,
 SURFACE for a compact column; a droplet flying above a melt pool shades the pool by its own
 thickness, not by its height, and a surface pushed down by the flow is heated where it is. Use it
 with an α of the dense material (a powder's effective α already counts its voids: SURFACE).
+
+With ``SURFACE`` a column's particles absorb Σ_k α V_k exp(-α path_k) of the flux through its
+cross-section dx², which is 1 - exp(-α L) for a column of the lattice and more where a flowing melt
+has packed particles closer than d0 (seven within 0.15 d0 of a column's top took 1.23 times the
+beam's power in a flow track). Each column's absorptance A_c = Σ_k α dx exp(-α path_k) (particles of
+the lattice volume dx³) is therefore held to at most 1: a column whose A_c > 1 has its particles'
+rates divided by A_c, so no column absorbs more than the flux that enters it. The lattice and any
+body of particles at most d0 apart along the beam are unchanged.
 """
 
 from __future__ import annotations
@@ -264,6 +272,17 @@ def _column_scan(p: LaserParams, fill: wp.array(dtype=wp.int32), above: wp.array
 
 
 @wp.kernel
+def _column_absorptance(p: LaserParams, flags: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
+                        half_dx: float, tops: wp.array(dtype=wp.float32), absorptance: wp.array(dtype=wp.float32)):
+    """absorptance[column] += α dx exp(-α path) of every particle below its column's top (SURFACE)."""
+    i = wp.tid()
+    if (flags[i] & FLAG_REMOVED) == 0:
+        c = column_of(p, x[i])
+        path = tops[c] + half_dx - x[i][2]
+        wp.atomic_add(absorptance, c, p.absorption * 2.0 * half_dx * wp.exp(-p.absorption * path))
+
+
+@wp.kernel
 def _laser_heating(
     p: LaserParams,
     time: wp.array(dtype=wp.float64),
@@ -273,6 +292,7 @@ def _laser_heating(
     powers: wp.array(dtype=wp.float32),
     half_dx: float,
     tops: wp.array(dtype=wp.float32),
+    absorptance: wp.array(dtype=wp.float32),
     fill: wp.array(dtype=wp.int32),
     above: wp.array(dtype=wp.float32),
     flags: wp.array(dtype=wp.int32),
@@ -290,8 +310,11 @@ def _laser_heating(
         return
     xi = x[i]
     path = wp.abs(p.entry_height - xi[2])
+    bound = float(1.0)
     if p.entry == 1:
-        path = tops[column_of(p, xi)] + half_dx - xi[2]
+        c = column_of(p, xi)
+        path = tops[c] + half_dx - xi[2]
+        bound = 1.0 / wp.max(absorptance[c], 1.0)
     elif p.entry == 2:
         b = bin_of(p, xi)
         path = above[b] + float(fill[b]) * half_dx
@@ -299,7 +322,7 @@ def _laser_heating(
     dyb = xi[1] - beam[1]
     r2 = p.spot_radius * p.spot_radius
     peak = (1.0 - p.reflectivity) * p.prefactor * p.absorption * power / (3.14159265358979 * r2)
-    q = peak * wp.exp(-p.exponent * (dxb * dxb + dyb * dyb) / r2) * wp.exp(-p.absorption * path)
+    q = bound * peak * wp.exp(-p.exponent * (dxb * dxb + dyb * dyb) / r2) * wp.exp(-p.absorption * path)
     source_rate[i] = source_rate[i] + q / density[i]
 
 
@@ -342,6 +365,8 @@ class LaserSource:
         self.params = p
         columns = p.column_nx * p.column_ny
         self.tops = wp.zeros(columns, dtype=wp.float32, device=device)
+        self.absorptance = wp.zeros(columns if laser.entry == EntryHeight.SURFACE else 1, dtype=wp.float32,
+                                    device=device)
         bins = columns * p.column_nz if laser.entry == EntryHeight.OPTICAL else 1
         self.fill = wp.zeros(bins, dtype=wp.int32, device=device)
         self.above = wp.zeros(bins, dtype=wp.float32, device=device)
@@ -354,6 +379,10 @@ class LaserSource:
             self.tops.fill_(-1.0e30)
             wp.launch(_column_tops, dim=n, inputs=[self.params, self.flags, state.position, self.tops],
                       device=self.device)
+            self.absorptance.zero_()
+            wp.launch(_column_absorptance, dim=n,
+                      inputs=[self.params, self.flags, state.position, 0.5 * self.dx, self.tops, self.absorptance],
+                      device=self.device)
         elif self.laser.entry == EntryHeight.OPTICAL:
             self.fill.zero_()
             wp.launch(_column_fill, dim=n, inputs=[self.params, self.flags, state.position, self.fill],
@@ -364,6 +393,7 @@ class LaserSource:
             _laser_heating,
             dim=n,
             inputs=[self.params, state.time, self.times, self.starts, self.ends, self.powers, 0.5 * self.dx,
-                    self.tops, self.fill, self.above, self.flags, state.position, state.density, source_rate],
+                    self.tops, self.absorptance, self.fill, self.above, self.flags, state.position, state.density,
+                    source_rate],
             device=self.device,
         )
