@@ -34,7 +34,8 @@ gradient fades, clump (the tensile instability; Swegle et al. 1995): a flowing m
 to +20 kPa had 35-51 % of its particles within d0/2 of another. Monaghan's (2000) artificial pressure,
 J. Comput. Phys. 159, 290, adds ε f^4 (max(-p_i, 0) + max(-p_j, 0)), f = W(r_ij)/W(d0), to p_i + p_j
 (``FlowParams.pressure_repulsion`` = ε, typically 0.2; 0: off): pairs at d0 and beyond barely change,
-closer ones under tension repel. Symmetric in i, j, so momentum stays conserved.
+closer ones under tension repel. Symmetric in i, j, so momentum stays conserved. At ε = 0.2 it did not
+cure that melt's clumping (40 % against 43 % at 1 ms: docs/flow.md), so it is off in the scenarios.
 """
 
 from __future__ import annotations
