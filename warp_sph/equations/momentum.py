@@ -47,7 +47,7 @@ from ..flow import FlowParams
 from ..materials import MaterialParams
 from ..model import KernelParams
 from ..neighbors import Neighbors, PairKernel, minimum_image
-from ..smoothing import cubic_dwdr_numpy, cubic_grad, cubic_w
+from ..smoothing import cubic_dwdr_numpy, cubic_grad, monaghan_f4
 from .phase import moves
 
 __all__ = ["artificial_viscosity_pair", "gradient_lattice_moment", "momentum", "morris_pair", "pressure_pair"]
@@ -76,8 +76,8 @@ def artificial_pressure(fp: FlowParams, kp: KernelParams, r: float, pi: float, p
     (module docstring; 0 where ``FlowParams.pressure_repulsion`` = 0)."""
     if fp.pressure_repulsion <= 0.0:
         return 0.0
-    f = cubic_w(r, kp.inv_h, kp.norm) * fp.inv_w_spacing
-    return fp.pressure_repulsion * f * f * f * f * (wp.max(-pi, 0.0) + wp.max(-pj, 0.0))
+    f4 = monaghan_f4(r, kp.inv_h, kp.norm, fp.inv_w_spacing)
+    return fp.pressure_repulsion * f4 * (wp.max(-pi, 0.0) + wp.max(-pj, 0.0))
 
 
 @wp.func

@@ -44,7 +44,7 @@ import warp as wp
 from ..flow import FlowParams
 from ..model import KernelParams
 from ..neighbors import Neighbors, PairKernel, minimum_image
-from ..smoothing import cubic_dwdr_numpy, cubic_grad, cubic_w, cubic_w_numpy
+from ..smoothing import cubic_dwdr_numpy, cubic_grad, cubic_w_numpy, monaghan_f4
 from ..surface_tension import SurfaceTensionParams, surface_tension
 from .marker import SURFACE_THRESHOLD, surface_delta_normalisation, surface_weight_numpy
 from .phase import moves
@@ -147,8 +147,7 @@ def _stress_pair(kp: KernelParams, fp: FlowParams, x: wp.array(dtype=wp.vec3), d
     if r < kp.support:
         rho_j = density[j]
         g = cubic_grad(d, r, kp.inv_h, kp.norm)
-        f = cubic_w(r, kp.inv_h, kp.norm) * fp.inv_w_spacing
-        weight = 1.0 - fp.stress_repulsion * f * f * f * f
+        weight = 1.0 - fp.stress_repulsion * monaghan_f4(r, kp.inv_h, kp.norm, fp.inv_w_spacing)
         return weight * mass[j] * (stress_dot(si, g) / (rho_i * rho_i) + stress_dot(sj, g) / (rho_j * rho_j))
     return wp.vec3(0.0, 0.0, 0.0)
 
