@@ -271,15 +271,20 @@ def _column_scan(p: LaserParams, fill: wp.array(dtype=wp.int32), above: wp.array
         run = run + float(fill[b]) * p.column_width
 
 
+@wp.func
+def surface_path(p: LaserParams, tops: wp.array(dtype=wp.float32), half_dx: float, x: wp.vec3):
+    """z_L - z [m] of the surface entry: from the top of x's column (its highest particle plus dx/2)."""
+    return tops[column_of(p, x)] + half_dx - x[2]
+
+
 @wp.kernel
 def _column_absorptance(p: LaserParams, flags: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
                         half_dx: float, tops: wp.array(dtype=wp.float32), absorptance: wp.array(dtype=wp.float32)):
     """absorptance[column] += α dx exp(-α path) of every particle below its column's top (SURFACE)."""
     i = wp.tid()
     if (flags[i] & FLAG_REMOVED) == 0:
-        c = column_of(p, x[i])
-        path = tops[c] + half_dx - x[i][2]
-        wp.atomic_add(absorptance, c, p.absorption * 2.0 * half_dx * wp.exp(-p.absorption * path))
+        path = surface_path(p, tops, half_dx, x[i])
+        wp.atomic_add(absorptance, column_of(p, x[i]), p.absorption * 2.0 * half_dx * wp.exp(-p.absorption * path))
 
 
 @wp.kernel
@@ -312,9 +317,8 @@ def _laser_heating(
     path = wp.abs(p.entry_height - xi[2])
     bound = float(1.0)
     if p.entry == 1:
-        c = column_of(p, xi)
-        path = tops[c] + half_dx - xi[2]
-        bound = 1.0 / wp.max(absorptance[c], 1.0)
+        path = surface_path(p, tops, half_dx, xi)
+        bound = 1.0 / wp.max(absorptance[column_of(p, xi)], 1.0)
     elif p.entry == 2:
         b = bin_of(p, xi)
         path = above[b] + float(fill[b]) * half_dx

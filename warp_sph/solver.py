@@ -16,7 +16,6 @@ import dataclasses
 import logging
 import math
 
-import numpy as np
 import warp as wp
 
 from .boundary import DirichletTemperature
@@ -35,7 +34,7 @@ from .flow import FlowOptions, FlowParams, SurfaceDelta, SurfaceForce
 from .integrator import drift, kick
 from .model import Model
 from .neighbors import NeighborList, default_max_neighbors, mark_active
-from .smoothing import cubic_w_numpy, laplacian_lattice_moment
+from .smoothing import laplacian_lattice_moment, spacing_weight
 from .state import State
 from .surface_tension import no_surface_tension
 from .timestep import TimeStepFactors, TimeStepParams, advance_clock, finish_step, stable_step
@@ -182,7 +181,7 @@ class Solver:
         p.stress_scale = (1.0 / surface_stress_lattice_moment(m.dim, h_over_dx, repulsion=repulsion)
                           if stress else 0.0)
         p.stress_repulsion = repulsion
-        p.inv_w_spacing = 1.0 / float(cubic_w_numpy(np.ones(1), h_over_dx, m.dim)[0]) * m.dx**m.dim
+        p.inv_w_spacing = m.dx**m.dim / spacing_weight(m.dim, h_over_dx)
         p.shifting = float(flow.particle_shifting * m.h)
         p.pressure_repulsion = float(flow.pressure_repulsion)
         self.flow_params = p

@@ -44,7 +44,7 @@ import warp as wp
 from ..flow import FlowParams
 from ..model import KernelParams
 from ..neighbors import Neighbors, PairKernel, minimum_image
-from ..smoothing import cubic_dwdr_numpy, cubic_grad, cubic_w_numpy, monaghan_f4
+from ..smoothing import cubic_dwdr_numpy, cubic_grad, cubic_w_numpy, monaghan_f4, spacing_weight
 from ..surface_tension import SurfaceTensionParams, surface_tension
 from .marker import SURFACE_THRESHOLD, surface_delta_normalisation, surface_weight_numpy
 from .phase import moves
@@ -81,7 +81,7 @@ def surface_stress_lattice_moment(dim: int, h_over_dx: float, threshold: float =
             grad = np.sum(cubic_dwdr_numpy(r[inside], h_over_dx, dim)[:, None] * d[inside] / r[inside, None], axis=0)
             delta[k] = float(surface_weight_numpy(c)) * np.linalg.norm(grad) / norm
     columns = np.arange(-reach, reach) + 0.5
-    w_spacing = float(cubic_w_numpy(np.ones(1), h_over_dx, dim)[0])
+    w_spacing = spacing_weight(dim, h_over_dx)
     left = [columns[columns < 0]] + [lateral] * (dim - 2)
     force = 0.0
     for zj, delta_j in zip(depth, delta):
